@@ -1,0 +1,42 @@
+//! `lure config`: print resolved configs.
+
+use crate::config;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum ConfigCmd {
+    /// Print a config resolved: defaults, the file, then `--set` overrides.
+    Show(ShowArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ShowArgs {
+    /// Which config: robot, sim or scene. Without it, all three.
+    pub name: Option<String>,
+    /// Read this file instead of the default one.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a value: `pd.kp_nm_per_rad=30`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+pub fn run(c: ConfigCmd) -> anyhow::Result<ExitCode> {
+    let ConfigCmd::Show(a) = c;
+    let names: Vec<String> = match &a.name {
+        Some(n) => vec![n.clone()],
+        None => {
+            anyhow::ensure!(
+                a.config.is_none() && a.sets.is_empty(),
+                "--config and --set need a config NAME"
+            );
+            config::KNOWN.iter().map(|(n, _)| n.to_string()).collect()
+        }
+    };
+    for name in names {
+        let (source, text) = config::show(&name, a.config.as_deref(), &a.sets)?;
+        println!("# {name}: {source}\n{text}");
+    }
+    Ok(ExitCode::SUCCESS)
+}

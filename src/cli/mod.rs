@@ -1,0 +1,46 @@
+//! The command line: one file per subcommand, each an `Args` struct (its doc comments are `--help`)
+//! and a `run()`.
+
+mod bench;
+mod common;
+mod config;
+mod sim;
+
+pub use common::{Setup, SetupArgs};
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// lure: teach a quadruped agile navigation by luring, then command it by gesture and speech.
+#[derive(Debug, Parser)]
+#[command(name = "lure", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scene headless with a scripted stand-then-trot pattern and print a summary (checks a URDF).
+    Sim(sim::Args),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(bench::Bench),
+    /// Show resolved configs.
+    #[command(subcommand)]
+    Config(config::ConfigCmd),
+}
+
+/// Parses the process arguments and runs the command.
+pub fn run() -> anyhow::Result<ExitCode> {
+    run_with(Cli::parse())
+}
+
+/// Runs a parsed command line.
+pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Sim(a) => sim::run(a),
+        Command::Bench(b) => bench::run(b),
+        Command::Config(c) => config::run(c),
+    }
+}

@@ -1,0 +1,101 @@
+//! `lure sim`: run a scene headless with the scripted stand-then-trot pattern and print a summary.
+//! It is how a user checks a new URDF: does it stand at the right height, do its feet touch, does it
+//! hold together.
+
+use super::SetupArgs;
+use crate::sim::{BatchSim, Layout, PhysicalParams, scripted};
+use serde_json::json;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Simulated time in s.
+    #[arg(long, default_value_t = 5.0)]
+    pub seconds: f32,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        args.seconds > 0.0 && args.seconds.is_finite(),
+        "--seconds must be a positive number"
+    );
+    let setup = args.setup.load()?;
+    let nominal = PhysicalParams::nominal(&setup.robot_cfg);
+    let mut batch = BatchSim::new(
+        &setup.sim_cfg,
+        &setup.robot_cfg,
+        setup.model.clone(),
+        &setup.scene,
+        1,
+        Layout::Separate,
+        1,
+        |_| nominal,
+    )?;
+    let t0 = Instant::now();
+    let stats = scripted::run(&mut batch, args.seconds, true);
+    let wall_s = t0.elapsed().as_secs_f64();
+    let s = &stats[0];
+    let m = &setup.model;
+    let steps = batch.worlds[0].steps();
+    if args.json {
+        let out = json!({
+            "robot": m.name, "urdf": setup.robot_cfg.urdf, "mass_kg": m.total_mass_kg(), "bodies": m.bodies.len(),
+            "joints": m.joints.len(), "scene": setup.scene.name, "seconds": args.seconds, "dt_s": setup.sim_cfg.dt_s,
+            "joint_model": setup.sim_cfg.joint_model, "wall_s": wall_s, "steps": steps, "stats": s,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "robot      {} ({} bodies, {} joints, {:.2} kg) from {}",
+            m.name,
+            m.bodies.len(),
+            m.joints.len(),
+            m.total_mass_kg(),
+            setup.robot_cfg.urdf.display()
+        );
+        println!(
+            "scene      {}, {:.1} s at dt {} s ({} steps, {:?} joints)",
+            setup.scene.name, args.seconds, setup.sim_cfg.dt_s, steps, setup.sim_cfg.joint_model
+        );
+        println!(
+            "base z     final {:.3} m, mean {:.3} m, min {:.3} m; tilt final {:.1} deg, max {:.1} deg",
+            s.final_base_height_m,
+            s.mean_base_height_m,
+            s.min_base_height_m,
+            s.final_tilt_deg,
+            s.max_tilt_deg
+        );
+        println!(
+            "moved      {:.3} m from ({:.2}, {:.2}) to ({:.2}, {:.2})",
+            s.distance_moved_m, s.start_xy_m[0], s.start_xy_m[1], s.final_xy_m[0], s.final_xy_m[1]
+        );
+        let fc = s.foot_contact_share.map(|c| format!("{:.0}%", c * 100.0));
+        println!(
+            "contacts   feet FL {} FR {} RL {} RR {}; body-terrain contact in {} of {} samples",
+            fc[0], fc[1], fc[2], fc[3], s.body_contact_samples, s.samples
+        );
+        println!(
+            "joints     max beyond limits {:.4} rad; max joint separation {:.2} mm",
+            s.max_limit_excess_rad,
+            s.max_joint_separation_m * 1e3
+        );
+        println!(
+            "wall       {:.3} s ({:.0} steps/s, {:.0}x real time)",
+            wall_s,
+            steps as f64 / wall_s,
+            args.seconds as f64 / wall_s
+        );
+    }
+    if !s.all_finite {
+        anyhow::bail!(
+            "the simulation produced non-finite values (NaN or infinity): check the URDF's masses and inertias"
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

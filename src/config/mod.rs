@@ -1,0 +1,279 @@
+//! Typed TOML configuration: loading, overlays (`--config FILE`, `--set key=value`) and clear errors.
+//!
+//! Every config is a plain serde struct with `deny_unknown_fields` and per-field defaults, so a file only
+//! names what differs from the default. A file is read into a TOML table, `--set` overlays are applied to
+//! that table, and only then is it turned into the typed struct, so an unknown key or a wrong type in
+//! either place is reported with the file, the dotted key and what was expected.
+//!
+//! When no file is given, `configs/<name>.toml` in the current directory is used if present, otherwise the
+//! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
+
+mod robot;
+mod scene;
+mod sim;
+
+pub use robot::{CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
+pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
+pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::path::{Path, PathBuf};
+
+/// A config failure, naming the file and, where there is one, the key.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("config file {path} is not valid TOML: {message}")]
+    Syntax { path: String, message: String },
+    #[error("config file {path}: key `{key}`: {message}")]
+    Invalid {
+        path: String,
+        key: String,
+        message: String,
+    },
+    #[error("bad --set `{arg}`: {message}")]
+    Set { arg: String, message: String },
+    #[error("unknown config `{name}`; known configs: {known}")]
+    UnknownName { name: String, known: String },
+}
+
+/// A typed config with a name, a default file under `configs/` and an embedded copy of it.
+pub trait ConfigFile: DeserializeOwned + Serialize + Default {
+    /// The name used by `lure config show NAME`.
+    const NAME: &'static str;
+    /// The default file, relative to the repository root.
+    const DEFAULT_PATH: &'static str;
+    /// The text of the default file, embedded at build time.
+    const EMBEDDED: &'static str;
+    /// Turns relative paths inside the config into paths relative to `base_dir` (the file's directory).
+    fn resolve_paths(&mut self, _base_dir: &Path) {}
+    /// Checks what types cannot (ranges, lengths); returns `(key, message)` on the first problem.
+    fn validate(&self) -> Result<(), (String, String)> {
+        Ok(())
+    }
+}
+
+/// Where a config came from, for messages and for resolving relative paths.
+#[derive(Debug, Clone)]
+pub enum ConfigSource {
+    File(PathBuf),
+    Embedded(&'static str),
+}
+
+impl ConfigSource {
+    pub fn describe(&self) -> String {
+        match self {
+            ConfigSource::File(p) => p.display().to_string(),
+            ConfigSource::Embedded(p) => format!("{p} (embedded default)"),
+        }
+    }
+
+    /// The directory relative paths in the config are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        match self {
+            ConfigSource::File(p) => p.parent().map(Path::to_path_buf).unwrap_or_default(),
+            // The embedded copy refers to files of the source tree it was built from.
+            ConfigSource::Embedded(p) => Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(p)
+                .parent()
+                .map(Path::to_path_buf)
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// A resolved config and where it came from.
+#[derive(Debug, Clone)]
+pub struct Loaded<T> {
+    pub value: T,
+    pub source: ConfigSource,
+}
+
+/// Loads config `T` from `path` (or the default file, or the embedded copy), then applies `sets`.
+pub fn load<T: ConfigFile>(path: Option<&Path>, sets: &[String]) -> Result<Loaded<T>, ConfigError> {
+    let (text, source) = match path {
+        Some(p) => (read(p)?, ConfigSource::File(p.to_path_buf())),
+        None => {
+            let local = Path::new(T::DEFAULT_PATH);
+            if local.is_file() {
+                (read(local)?, ConfigSource::File(local.to_path_buf()))
+            } else {
+                (
+                    T::EMBEDDED.to_string(),
+                    ConfigSource::Embedded(T::DEFAULT_PATH),
+                )
+            }
+        }
+    };
+    let mut value = parse_str::<T>(&text, &source.describe(), sets)?;
+    value.resolve_paths(&source.base_dir());
+    Ok(Loaded { value, source })
+}
+
+fn read(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Parses config text (named `origin` in errors), applies `sets`, validates.
+pub fn parse_str<T: ConfigFile>(
+    text: &str,
+    origin: &str,
+    sets: &[String],
+) -> Result<T, ConfigError> {
+    let mut table: toml::Table =
+        text.parse()
+            .map_err(|e: toml::de::Error| ConfigError::Syntax {
+                path: origin.to_string(),
+                message: e.to_string(),
+            })?;
+    for arg in sets {
+        apply_set(&mut table, arg)?;
+    }
+    let value: T = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        let key = e.path().to_string();
+        ConfigError::Invalid {
+            path: origin.to_string(),
+            key,
+            message: e.into_inner().to_string(),
+        }
+    })?;
+    value
+        .validate()
+        .map_err(|(key, message)| ConfigError::Invalid {
+            path: origin.to_string(),
+            key,
+            message,
+        })?;
+    Ok(value)
+}
+
+/// Applies one `key.sub=value` overlay; the value is TOML (`0.3`, `true`, `[1, 2]`) or else a bare string.
+fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
+    let err = |message: &str| ConfigError::Set {
+        arg: arg.to_string(),
+        message: message.to_string(),
+    };
+    let Some((key, raw)) = arg.split_once('=') else {
+        return Err(err("expected key=value"));
+    };
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(err("empty key"));
+    }
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let (last, parents) = parts.split_last().ok_or_else(|| err("empty key"))?;
+    let mut cur = table;
+    for part in parents {
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => return Err(err(&format!("`{part}` is not a table"))),
+        };
+    }
+    cur.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// Renders a resolved config as TOML.
+pub fn to_toml<T: Serialize>(value: &T) -> anyhow::Result<String> {
+    Ok(toml::to_string_pretty(value)?)
+}
+
+/// Resolves a path that may be relative to `base_dir`.
+pub(crate) fn resolve(base_dir: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base_dir.join(p)
+    }
+}
+
+/// The names `lure config show` knows, with their default files.
+pub const KNOWN: &[(&str, &str)] = &[
+    (RobotConfig::NAME, RobotConfig::DEFAULT_PATH),
+    (SimConfig::NAME, SimConfig::DEFAULT_PATH),
+    (SceneConfig::NAME, SceneConfig::DEFAULT_PATH),
+];
+
+/// Loads config `name` and renders it resolved, for `lure config show`.
+pub fn show(
+    name: &str,
+    path: Option<&Path>,
+    sets: &[String],
+) -> Result<(String, String), anyhow::Error> {
+    fn render<T: ConfigFile>(
+        path: Option<&Path>,
+        sets: &[String],
+    ) -> anyhow::Result<(String, String)> {
+        let loaded = load::<T>(path, sets)?;
+        Ok((loaded.source.describe(), to_toml(&loaded.value)?))
+    }
+    match name {
+        RobotConfig::NAME => render::<RobotConfig>(path, sets),
+        SimConfig::NAME => render::<SimConfig>(path, sets),
+        SceneConfig::NAME => render::<SceneConfig>(path, sets),
+        _ => Err(ConfigError::UnknownName {
+            name: name.to_string(),
+            known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+        }
+        .into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_overlays_nested_keys_and_types() {
+        let mut t: toml::Table = "[pd]\nkp_nm_per_rad = 20.0\n".parse().unwrap();
+        apply_set(&mut t, "pd.kp_nm_per_rad=30").unwrap();
+        apply_set(&mut t, "name=go1").unwrap();
+        assert_eq!(t["pd"]["kp_nm_per_rad"].as_integer(), Some(30));
+        assert_eq!(t["name"].as_str(), Some("go1"));
+        assert!(apply_set(&mut t, "novalue").is_err());
+        assert!(apply_set(&mut t, "name.sub=1").is_err());
+    }
+
+    #[test]
+    fn unknown_key_names_file_and_key() {
+        let e =
+            parse_str::<SimConfig>("[heightmap]\nnx = 3\nbogus = 1\n", "x.toml", &[]).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("x.toml") && msg.contains("bogus"), "{msg}");
+    }
+
+    #[test]
+    fn wrong_type_names_key_and_expectation() {
+        let e = parse_str::<RobotConfig>("[pd]\nkp_nm_per_rad = \"stiff\"\n", "r.toml", &[])
+            .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("pd.kp_nm_per_rad") && msg.contains("expected"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn missing_file_is_named() {
+        let e = load::<SimConfig>(Some(Path::new("/nonexistent/sim.toml")), &[]).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/sim.toml"));
+    }
+}

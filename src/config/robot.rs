@@ -1,0 +1,164 @@
+//! The robot config: which URDF, which of its joints and links play which role, PD gains, spawn pose.
+
+use super::{ConfigFile, resolve};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The robot: a URDF with 12 actuated revolute joints (4 legs x hip, thigh, calf) and 4 feet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// URDF file, relative to this config file. Default `../assets/robots/go2/go2.urdf`.
+    pub urdf: PathBuf,
+    /// The floating base link. Default `base`.
+    pub base_link: String,
+    /// The 12 actuated joints in policy order: FL, FR, RL, RR legs, each hip, thigh, calf.
+    /// Default: the Unitree names `FL_hip_joint`, `FL_thigh_joint`, `FL_calf_joint`, ...
+    pub joint_names: Vec<String>,
+    /// The 4 foot links (FL, FR, RL, RR) whose collision shapes are the contact points.
+    /// Default `FL_foot`, `FR_foot`, `RL_foot`, `RR_foot`.
+    pub foot_links: Vec<String>,
+    /// Standing joint positions in rad, in `joint_names` order. Default hip 0, thigh 0.9, calf -1.8.
+    pub default_joint_pos_rad: Vec<f32>,
+    /// Joint PD actuation.
+    pub pd: PdConfig,
+    /// Initial base pose.
+    pub spawn: SpawnConfig,
+    /// Collision shapes and materials.
+    pub collision: CollisionConfig,
+}
+
+/// PD actuation: torque = kp (q_target - q) - kd qdot, clipped to the URDF effort limit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PdConfig {
+    /// Stiffness in N m/rad. Default 20 (legged_gym / unitree_rl_gym Go2). Real range 20-40.
+    pub kp_nm_per_rad: f32,
+    /// Damping in N m s/rad. Default 0.5. Real range 0.5-1.
+    pub kd_nm_s_per_rad: f32,
+    /// Multiplies every URDF effort limit (N m). Default 1.0.
+    pub effort_scale: f32,
+}
+
+/// Where the robot starts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SpawnConfig {
+    /// Base height above the ground in m at reset, legs in the standing pose. Default 0.30.
+    pub base_height_m: f32,
+    /// Base position x, y in the world in m. Default [0, 0].
+    pub base_xy_m: [f32; 2],
+    /// Base yaw in rad. Default 0.
+    pub base_yaw_rad: f32,
+}
+
+/// Collision shapes and contact materials of the robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionConfig {
+    /// Replace URDF cylinders by capsules of the same radius and length (as legged_gym does):
+    /// much cheaper contacts. Default true.
+    pub replace_cylinder_with_capsule: bool,
+    /// Friction coefficient of every robot collider (feet included). Default 1.0.
+    pub friction: f32,
+    /// Collisions between the robot's own links. Default false.
+    pub self_collisions: bool,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        let legs = ["FL", "FR", "RL", "RR"];
+        let joint_names = legs
+            .iter()
+            .flat_map(|l| ["hip", "thigh", "calf"].map(|j| format!("{l}_{j}_joint")))
+            .collect();
+        Self {
+            urdf: PathBuf::from("../assets/robots/go2/go2.urdf"),
+            base_link: "base".into(),
+            joint_names,
+            foot_links: legs.iter().map(|l| format!("{l}_foot")).collect(),
+            default_joint_pos_rad: [0.0, 0.9, -1.8].repeat(4),
+            pd: PdConfig::default(),
+            spawn: SpawnConfig::default(),
+            collision: CollisionConfig::default(),
+        }
+    }
+}
+
+impl Default for PdConfig {
+    fn default() -> Self {
+        Self {
+            kp_nm_per_rad: 20.0,
+            kd_nm_s_per_rad: 0.5,
+            effort_scale: 1.0,
+        }
+    }
+}
+
+impl Default for SpawnConfig {
+    fn default() -> Self {
+        Self {
+            base_height_m: 0.30,
+            base_xy_m: [0.0, 0.0],
+            base_yaw_rad: 0.0,
+        }
+    }
+}
+
+impl Default for CollisionConfig {
+    fn default() -> Self {
+        Self {
+            replace_cylinder_with_capsule: true,
+            friction: 1.0,
+            self_collisions: false,
+        }
+    }
+}
+
+impl ConfigFile for RobotConfig {
+    const NAME: &'static str = "robot";
+    const DEFAULT_PATH: &'static str = "configs/robot.toml";
+    const EMBEDDED: &'static str = include_str!("../../configs/robot.toml");
+
+    fn resolve_paths(&mut self, base_dir: &Path) {
+        self.urdf = resolve(base_dir, &self.urdf);
+    }
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, m: String| Err((k.to_string(), m));
+        if self.joint_names.len() != 12 {
+            return bad(
+                "joint_names",
+                format!("expected 12 joints, got {}", self.joint_names.len()),
+            );
+        }
+        if self.foot_links.len() != 4 {
+            return bad(
+                "foot_links",
+                format!("expected 4 feet, got {}", self.foot_links.len()),
+            );
+        }
+        if self.default_joint_pos_rad.len() != 12 {
+            return bad(
+                "default_joint_pos_rad",
+                format!(
+                    "expected 12 values, got {}",
+                    self.default_joint_pos_rad.len()
+                ),
+            );
+        }
+        if !(self.pd.kp_nm_per_rad >= 0.0 && self.pd.kd_nm_s_per_rad >= 0.0) {
+            return bad("pd", "gains must be non-negative".into());
+        }
+        if !(self.pd.effort_scale > 0.0) {
+            return bad("pd.effort_scale", "expected a positive number".into());
+        }
+        if !(self.spawn.base_height_m > 0.0) {
+            return bad(
+                "spawn.base_height_m",
+                "expected a positive height in m".into(),
+            );
+        }
+        Ok(())
+    }
+}

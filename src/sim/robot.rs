@@ -1,0 +1,485 @@
+//! One robot in a rapier world: bodies, colliders and joints from a [`RobotModel`], PD actuation by
+//! rapier's force-based joint motors, and the joint and base state read back.
+//!
+//! PD actuation: each joint's motor is rapier's implicit spring-damper with `MotorModel::ForceBased`,
+//! stiffness kp and damping kd in N m/rad and N m s/rad, its impulse clipped to the URDF effort limit
+//! times the motor strength. Implicit means stable at any gain for dt 0.005 s, unlike an explicit
+//! torque, yet with the same torque law: tau = clip(kp (q* - q) - kd qdot).
+//!
+//! Joint coordinates: each joint's frames are built so that rapier's joint angle is zero in the standing
+//! pose, i.e. `q = q_default + angle`. This keeps angle read-back away from the +-pi wrap even for the
+//! rear thighs' 4.5 rad upper limit, and lets the multibody formulation start in the standing pose.
+
+use super::terrain::{ROBOT_GROUP, TERRAIN_GROUP};
+use crate::config::{JointModel as JointFormulation, RobotConfig};
+use crate::geom::{Pose, Quat, Vec3, wrap_angle};
+use crate::robot::{RobotModel, Shape};
+use rapier3d::prelude::*;
+use std::f32::consts::FRAC_PI_2;
+use std::sync::Arc;
+
+/// Number of actuated joints of a quadruped.
+pub const NUM_JOINTS: usize = 12;
+/// Number of feet.
+pub const NUM_FEET: usize = 4;
+
+/// Per-robot physical parameters: what domain randomisation changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhysicalParams {
+    /// Mass added to the base, kg.
+    pub added_mass_kg: f32,
+    /// Offset of the base's centre of mass, m, base frame.
+    pub com_offset_m: Vec3,
+    /// Factor on every body's inertia tensor.
+    pub inertia_scale: f32,
+    /// Friction coefficient of every robot collider.
+    pub friction: f32,
+    /// Factor on PD gains and torque limits.
+    pub motor_strength: f32,
+}
+
+impl PhysicalParams {
+    /// The nominal robot of `cfg`.
+    pub fn nominal(cfg: &RobotConfig) -> Self {
+        Self {
+            added_mass_kg: 0.0,
+            com_offset_m: Vec3::ZERO,
+            inertia_scale: 1.0,
+            friction: cfg.collision.friction,
+            motor_strength: 1.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum JointHandle {
+    Impulse(ImpulseJointHandle),
+    Multibody(MultibodyJointHandle),
+}
+
+/// A joint's fixed data for read-back: the joint frame in the parent and in the child body.
+#[derive(Debug, Clone, Copy)]
+struct JointFrames {
+    parent_rot: Quat,
+    child_rot: Quat,
+}
+
+/// Kinematic and dynamic state of one robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    pub world_from_base: Pose,
+    pub base_linvel_world: Vec3,
+    pub base_angvel_world: Vec3,
+    pub joint_pos_rad: [f32; NUM_JOINTS],
+    pub joint_vel_radps: [f32; NUM_JOINTS],
+}
+
+impl RobotState {
+    pub fn base_linvel_in_base(&self) -> Vec3 {
+        self.world_from_base.rotation.inverse() * self.base_linvel_world
+    }
+
+    pub fn base_angvel_in_base(&self) -> Vec3 {
+        self.world_from_base.rotation.inverse() * self.base_angvel_world
+    }
+}
+
+/// A robot living in a [`PhysicsWorld`].
+#[derive(Debug, Clone)]
+pub struct SimRobot {
+    model: Arc<RobotModel>,
+    bodies: Vec<RigidBodyHandle>,
+    /// Colliders per body, with the link each came from.
+    colliders: Vec<Vec<(ColliderHandle, String)>>,
+    feet: [ColliderHandle; NUM_FEET],
+    joints: Vec<JointHandle>,
+    frames: Vec<JointFrames>,
+    default_q: [f32; NUM_JOINTS],
+    kp: f32,
+    kd: f32,
+    params: PhysicalParams,
+    targets: [f32; NUM_JOINTS],
+}
+
+fn collider_for(shape: Shape, replace_cylinder_with_capsule: bool) -> (ColliderBuilder, Quat) {
+    match shape {
+        Shape::Box { half_extents: h } => (ColliderBuilder::cuboid(h.x, h.y, h.z), Quat::IDENTITY),
+        Shape::Sphere { radius } => (ColliderBuilder::ball(radius), Quat::IDENTITY),
+        Shape::Capsule {
+            radius,
+            half_length,
+        } => (
+            ColliderBuilder::capsule_z(half_length, radius),
+            Quat::IDENTITY,
+        ),
+        Shape::Cylinder {
+            radius,
+            half_length,
+        } if replace_cylinder_with_capsule => (
+            ColliderBuilder::capsule_z(half_length, radius),
+            Quat::IDENTITY,
+        ),
+        // rapier cylinders run along local y; URDF cylinders along z.
+        Shape::Cylinder {
+            radius,
+            half_length,
+        } => (
+            ColliderBuilder::cylinder(half_length, radius),
+            Quat::from_rotation_x(FRAC_PI_2),
+        ),
+    }
+}
+
+impl SimRobot {
+    /// Builds the robot into `world` with its base at `world_from_base` and joints at the config's
+    /// default positions.
+    pub fn build(
+        world: &mut PhysicsWorld,
+        model: Arc<RobotModel>,
+        cfg: &RobotConfig,
+        formulation: JointFormulation,
+        world_from_base: Pose,
+        params: PhysicalParams,
+    ) -> Self {
+        let mut default_q = [0.0; NUM_JOINTS];
+        default_q.copy_from_slice(&cfg.default_joint_pos_rad[..NUM_JOINTS]);
+        let poses = model.forward_kinematics(world_from_base, &default_q);
+        let robot_filter = if cfg.collision.self_collisions {
+            TERRAIN_GROUP | ROBOT_GROUP
+        } else {
+            TERRAIN_GROUP
+        };
+        let groups = InteractionGroups::new(ROBOT_GROUP, robot_filter, InteractionTestMode::And);
+
+        let mut bodies = Vec::with_capacity(model.bodies.len());
+        let mut colliders = Vec::with_capacity(model.bodies.len());
+        for (b, pose) in model.bodies.iter().zip(&poses) {
+            let rb = RigidBodyBuilder::dynamic().pose(*pose).can_sleep(false);
+            let handle = world.insert_body(rb);
+            let mut cs = Vec::with_capacity(b.colliders.len());
+            for c in &b.colliders {
+                let (builder, fix) =
+                    collider_for(c.shape, cfg.collision.replace_cylinder_with_capsule);
+                let local = Pose::from_parts(
+                    c.body_from_shape.translation,
+                    c.body_from_shape.rotation * fix,
+                );
+                let builder = builder
+                    .position(local)
+                    .density(0.0)
+                    .friction(params.friction)
+                    .collision_groups(groups);
+                cs.push((world.insert_collider(builder, Some(handle)), c.link.clone()));
+            }
+            bodies.push(handle);
+            colliders.push(cs);
+        }
+        let feet = std::array::from_fn(|i| {
+            let (body, link) = &model.feet[i];
+            colliders[*body]
+                .iter()
+                .find(|(_, l)| l == link)
+                .map(|(h, _)| *h)
+                .unwrap_or_else(|| {
+                    unreachable!("robot::load checks that every foot link has a collider")
+                })
+        });
+
+        let kp = cfg.pd.kp_nm_per_rad;
+        let kd = cfg.pd.kd_nm_s_per_rad;
+        let mut joints = Vec::with_capacity(NUM_JOINTS);
+        let mut frames = Vec::with_capacity(NUM_JOINTS);
+        // Multibody links must be inserted parents first.
+        let order = model.topological_joint_order();
+        let mut slots: Vec<Option<(JointHandle, JointFrames)>> = vec![None; NUM_JOINTS];
+        for &i in &order {
+            let j = &model.joints[i];
+            let align = GenericJoint::complete_ang_frame(j.axis);
+            // Frame 1 in the parent at the standing angle, frame 2 in the child: angle 0 = standing.
+            let stand = Quat::from_axis_angle(j.axis, default_q[i]);
+            let frame1 = Pose::from_parts(
+                j.parent_from_joint.translation,
+                j.parent_from_joint.rotation * stand * align,
+            );
+            let frame2 = Pose::from_parts(Vec3::ZERO, align);
+            let effort = j.effort_nm * cfg.pd.effort_scale * params.motor_strength;
+            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(frame1)
+                .local_frame2(frame2)
+                .contacts_enabled(false)
+                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                .motor_position(
+                    JointAxis::AngX,
+                    0.0,
+                    kp * params.motor_strength,
+                    kd * params.motor_strength,
+                )
+                .motor_max_force(JointAxis::AngX, effort);
+            if j.lower_rad.is_finite() && j.upper_rad.is_finite() {
+                builder = builder.limits(
+                    JointAxis::AngX,
+                    [j.lower_rad - default_q[i], j.upper_rad - default_q[i]],
+                );
+            }
+            let data = builder.build();
+            let (parent, child) = (bodies[j.parent], bodies[j.child]);
+            let handle = match formulation {
+                JointFormulation::Impulse => {
+                    JointHandle::Impulse(world.insert_impulse_joint(parent, child, data))
+                }
+                JointFormulation::Multibody => {
+                    let h = world.multibody_joints.insert(parent, child, data, true);
+                    JointHandle::Multibody(
+                        h.unwrap_or_else(|| unreachable!("a tree has no multibody loops")),
+                    )
+                }
+            };
+            slots[i] = Some((
+                handle,
+                JointFrames {
+                    parent_rot: frame1.rotation,
+                    child_rot: frame2.rotation,
+                },
+            ));
+        }
+        for s in slots.into_iter().flatten() {
+            joints.push(s.0);
+            frames.push(s.1);
+        }
+        let mut robot = Self {
+            model,
+            bodies,
+            colliders,
+            feet,
+            joints,
+            frames,
+            default_q,
+            kp,
+            kd,
+            params,
+            targets: default_q,
+        };
+        robot.set_params(world, params);
+        robot
+    }
+
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    pub fn base(&self) -> RigidBodyHandle {
+        self.bodies[0]
+    }
+
+    pub fn body_handles(&self) -> &[RigidBodyHandle] {
+        &self.bodies
+    }
+
+    pub fn foot_colliders(&self) -> &[ColliderHandle; NUM_FEET] {
+        &self.feet
+    }
+
+    /// Every collider of the robot with the link it came from.
+    pub fn colliders(&self) -> impl Iterator<Item = &(ColliderHandle, String)> {
+        self.colliders.iter().flatten()
+    }
+
+    pub fn default_joint_pos(&self) -> &[f32; NUM_JOINTS] {
+        &self.default_q
+    }
+
+    pub fn params(&self) -> &PhysicalParams {
+        &self.params
+    }
+
+    pub fn targets(&self) -> &[f32; NUM_JOINTS] {
+        &self.targets
+    }
+
+    /// Applies mass, inertia, friction and motor strength.
+    pub fn set_params(&mut self, world: &mut PhysicsWorld, params: PhysicalParams) {
+        self.params = params;
+        for (i, (b, h)) in self.model.bodies.iter().zip(&self.bodies).enumerate() {
+            let mut mass = b.inertial.mass_kg;
+            let mut com = b.inertial.com_in_body;
+            if i == 0 {
+                com += params.com_offset_m;
+                mass += params.added_mass_kg;
+            }
+            let inertia = b.inertial.inertia * params.inertia_scale;
+            let mp = MassProperties::with_inertia_matrix(com, mass, inertia);
+            if let Some(rb) = world.bodies.get_mut(*h) {
+                rb.set_additional_mass_properties(mp, true);
+            }
+        }
+        for (h, _) in self.colliders.iter().flatten() {
+            if let Some(c) = world.colliders.get_mut(*h) {
+                c.set_friction(params.friction);
+            }
+        }
+        for i in 0..NUM_JOINTS {
+            let effort = self.model.joints[i].effort_nm * params.motor_strength;
+            let (kp, kd) = (
+                self.kp * params.motor_strength,
+                self.kd * params.motor_strength,
+            );
+            let target = self.targets[i] - self.default_q[i];
+            self.with_joint_data(world, i, |d| {
+                d.set_motor_position(JointAxis::AngX, target, kp, kd);
+                d.set_motor_max_force(JointAxis::AngX, effort);
+            });
+        }
+    }
+
+    fn with_joint_data(
+        &self,
+        world: &mut PhysicsWorld,
+        i: usize,
+        f: impl FnOnce(&mut GenericJoint),
+    ) {
+        match self.joints[i] {
+            JointHandle::Impulse(h) => {
+                if let Some(j) = world.impulse_joints.get_mut(h, false) {
+                    f(&mut j.data);
+                }
+            }
+            JointHandle::Multibody(h) => {
+                if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
+                    if let Some(l) = mb.link_mut(link) {
+                        f(&mut l.joint.data);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Sets the 12 joint position targets (rad, config order) the PD motors track.
+    pub fn set_targets(&mut self, world: &mut PhysicsWorld, targets: &[f32; NUM_JOINTS]) {
+        let (kp, kd) = (
+            self.kp * self.params.motor_strength,
+            self.kd * self.params.motor_strength,
+        );
+        for i in 0..NUM_JOINTS {
+            let t = targets[i];
+            if t.to_bits() == self.targets[i].to_bits() {
+                continue;
+            }
+            self.targets[i] = t;
+            let target = t - self.default_q[i];
+            self.with_joint_data(world, i, |d| {
+                d.set_motor_position(JointAxis::AngX, target, kp, kd);
+            });
+        }
+    }
+
+    /// The PD torque law's torques for the current state (N m), clipped like the motors.
+    pub fn pd_torques(&self, state: &RobotState) -> [f32; NUM_JOINTS] {
+        let s = self.params.motor_strength;
+        std::array::from_fn(|i| {
+            let tau = s
+                * (self.kp * (self.targets[i] - state.joint_pos_rad[i])
+                    - self.kd * state.joint_vel_radps[i]);
+            let lim = self.model.joints[i].effort_nm * s;
+            tau.clamp(-lim, lim)
+        })
+    }
+
+    /// Reads base pose, base velocities and joint positions and velocities.
+    pub fn state(&self, world: &PhysicsWorld) -> RobotState {
+        let base = &world.bodies[self.bodies[0]];
+        let mut joint_pos_rad = [0.0; NUM_JOINTS];
+        let mut joint_vel_radps = [0.0; NUM_JOINTS];
+        for i in 0..NUM_JOINTS {
+            let (q, qd) = match self.joints[i] {
+                JointHandle::Impulse(_) => self.impulse_joint_state(world, i),
+                JointHandle::Multibody(h) => match world.multibody_joints.get(h) {
+                    Some((mb, link)) => match mb.link(link) {
+                        Some(l) => (
+                            l.joint().coords()[3],
+                            mb.joint_velocity(l).get(0).copied().unwrap_or(0.0),
+                        ),
+                        None => (0.0, 0.0),
+                    },
+                    None => (0.0, 0.0),
+                },
+            };
+            joint_pos_rad[i] = self.default_q[i] + q;
+            joint_vel_radps[i] = qd;
+        }
+        RobotState {
+            world_from_base: *base.position(),
+            base_linvel_world: base.linvel(),
+            base_angvel_world: base.angvel(),
+            joint_pos_rad,
+            joint_vel_radps,
+        }
+    }
+
+    /// Angle and rate of impulse joint `i` from its two bodies.
+    fn impulse_joint_state(&self, world: &PhysicsWorld, i: usize) -> (f32, f32) {
+        let j = &self.model.joints[i];
+        let (p, c) = (
+            &world.bodies[self.bodies[j.parent]],
+            &world.bodies[self.bodies[j.child]],
+        );
+        let f1 = *p.rotation() * self.frames[i].parent_rot;
+        let f2 = *c.rotation() * self.frames[i].child_rot;
+        let rel = f1.inverse() * f2;
+        // Twist about the joint's x axis.
+        let angle = wrap_angle(2.0 * rel.x.atan2(rel.w));
+        let axis_world = f1 * Vec3::X;
+        let rate = (c.angvel() - p.angvel()).dot(axis_world);
+        (angle, rate)
+    }
+
+    /// Largest distance between the two anchors of any joint, m: how far the constraints are violated.
+    pub fn max_joint_separation_m(&self, world: &PhysicsWorld) -> f32 {
+        self.model
+            .joints
+            .iter()
+            .map(|j| {
+                let p = world.bodies[self.bodies[j.parent]].position();
+                let c = world.bodies[self.bodies[j.child]].position();
+                (p.transform_point(j.parent_from_joint.translation) - c.translation).length()
+            })
+            .fold(0.0, f32::max)
+    }
+
+    /// Puts the robot back at `world_from_base` in the standing pose, at rest, targets at default.
+    pub fn reset(&mut self, world: &mut PhysicsWorld, world_from_base: Pose) {
+        let poses = self
+            .model
+            .forward_kinematics(world_from_base, &self.default_q);
+        let default_q = self.default_q;
+        self.set_targets(world, &default_q);
+        for (h, pose) in self.bodies.iter().zip(&poses) {
+            if let Some(rb) = world.bodies.get_mut(*h) {
+                rb.set_position(*pose, true);
+                rb.set_linvel(Vec3::ZERO, true);
+                rb.set_angvel(Vec3::ZERO, true);
+            }
+        }
+        // Multibody joints keep their own coordinates: zero them (zero = standing) and the velocities,
+        // then rebuild the link poses from the root body's new pose.
+        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied() {
+            if let Some((mb, _)) = world.multibody_joints.get_mut(h) {
+                let mut disp = vec![0.0; mb.ndofs()];
+                for l in mb.links().skip(1) {
+                    disp[l.assembly_id()] = -l.joint().coords()[3];
+                }
+                mb.apply_displacements(&disp);
+                mb.generalized_velocity_mut().fill(0.0);
+                mb.forward_kinematics(&world.bodies, true);
+                mb.update_rigid_bodies(&mut world.bodies, false);
+            }
+        }
+    }
+
+    /// Adds a velocity change to the base (a push), m/s in the world frame.
+    pub fn push(&self, world: &mut PhysicsWorld, dv_world: Vec3) {
+        if let Some(rb) = world.bodies.get_mut(self.bodies[0]) {
+            let v = rb.linvel();
+            rb.set_linvel(v + dv_world, true);
+        }
+    }
+}

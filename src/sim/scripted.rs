@@ -1,0 +1,123 @@
+//! Runs the scripted stand-then-trot pattern on a [`BatchSim`], the workload of `lure sim` and
+//! `lure bench sim`, optionally gathering per-robot statistics.
+
+use super::batch::BatchSim;
+use super::pattern;
+use super::robot::NUM_FEET;
+use crate::geom::{Vec3, tilt};
+use serde::Serialize;
+
+/// Physics steps per pattern update: targets change at 50 Hz, like the tracker's actions.
+pub const DECIMATION: u64 = 4;
+
+/// What happened to one robot during a scripted run.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunStats {
+    pub start_xy_m: [f32; 2],
+    pub final_xy_m: [f32; 2],
+    pub distance_moved_m: f32,
+    pub final_base_height_m: f32,
+    pub mean_base_height_m: f32,
+    pub min_base_height_m: f32,
+    pub max_tilt_deg: f32,
+    pub final_tilt_deg: f32,
+    /// Share of samples each foot (FL, FR, RL, RR) touched the ground.
+    pub foot_contact_share: [f32; NUM_FEET],
+    /// Samples with a trunk, thigh or calf collider touching the terrain.
+    pub body_contact_samples: u64,
+    /// Largest joint position beyond its URDF limit, rad (0 when within).
+    pub max_limit_excess_rad: f32,
+    /// Largest distance between the two anchors of any joint, m.
+    pub max_joint_separation_m: f32,
+    /// Samples taken (one per pattern update).
+    pub samples: u64,
+    pub all_finite: bool,
+}
+
+/// Runs the pattern for `seconds` on every robot. With `record`, samples state at every pattern update.
+pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
+    let mut stats: Vec<Vec<RunStats>> = batch
+        .worlds
+        .iter()
+        .map(|w| vec![RunStats::default(); w.robots.len()])
+        .collect();
+    let steps = (seconds / batch.worlds.first().map_or(0.005, |w| w.dt_s())).round() as u64;
+    batch.for_each_world_with(&mut stats, |w, st| {
+        let pat = w.config().pattern.clone();
+        if record {
+            for (i, s) in st.iter_mut().enumerate() {
+                let p = w.state(i).world_from_base.translation;
+                s.start_xy_m = [p.x, p.y];
+                s.min_base_height_m = f32::INFINITY;
+                s.all_finite = true;
+            }
+        }
+        for k in 0..steps {
+            if k % DECIMATION == 0 {
+                let t = w.time_s() as f32;
+                for i in 0..w.robots.len() {
+                    let q = pattern::targets(&pat, w.robots[i].default_joint_pos(), t);
+                    w.set_targets(i, &q);
+                    if record {
+                        sample(w, i, &mut st[i]);
+                    }
+                }
+            }
+            w.step();
+        }
+        if record {
+            for (i, s) in st.iter_mut().enumerate() {
+                let p = w.state(i).world_from_base.translation;
+                s.final_xy_m = [p.x, p.y];
+                s.final_base_height_m = p.z;
+                s.final_tilt_deg = tilt(w.state(i).world_from_base.rotation).to_degrees();
+                s.distance_moved_m = (Vec3::new(p.x, p.y, 0.0)
+                    - Vec3::new(s.start_xy_m[0], s.start_xy_m[1], 0.0))
+                .length();
+                let n = s.samples.max(1) as f32;
+                s.mean_base_height_m /= n;
+                for c in &mut s.foot_contact_share {
+                    *c /= n;
+                }
+            }
+        }
+    });
+    // Robot order: the batch's index.
+    batch
+        .index
+        .iter()
+        .map(|&(w, r)| stats[w][r].clone())
+        .collect()
+}
+
+fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats) {
+    let st = w.state(i);
+    let z = st.world_from_base.translation.z;
+    s.samples += 1;
+    s.mean_base_height_m += z;
+    s.min_base_height_m = s.min_base_height_m.min(z);
+    s.max_tilt_deg = s
+        .max_tilt_deg
+        .max(tilt(st.world_from_base.rotation).to_degrees());
+    for (c, on) in s.foot_contact_share.iter_mut().zip(w.foot_contacts(i)) {
+        *c += f32::from(u8::from(on));
+    }
+    if w.body_collisions(i) > 0 {
+        s.body_contact_samples += 1;
+    }
+    let model = w.robots[i].model();
+    for (j, q) in model.joints.iter().zip(st.joint_pos_rad) {
+        let excess = (j.lower_rad - q).max(q - j.upper_rad).max(0.0);
+        s.max_limit_excess_rad = s.max_limit_excess_rad.max(excess);
+    }
+    s.max_joint_separation_m = s
+        .max_joint_separation_m
+        .max(w.robots[i].max_joint_separation_m(&w.physics));
+    let finite = st.world_from_base.translation.is_finite()
+        && st
+            .joint_pos_rad
+            .iter()
+            .chain(&st.joint_vel_radps)
+            .all(|x| x.is_finite());
+    s.all_finite &= finite;
+}

@@ -1,0 +1,191 @@
+//! [`SimWorld`]: one rapier world with terrain and any number of robots, stepped at a fixed dt.
+
+use super::robot::{NUM_FEET, PhysicalParams, RobotState, SimRobot};
+use super::sensing::{self, HeightMap};
+use super::terrain::{self, Terrain};
+use crate::config::{GridConfig, RobotConfig, SceneConfig, SimConfig};
+use crate::geom::{Pose, Quat, Vec3};
+use crate::robot::RobotModel;
+use rapier3d::prelude::*;
+use std::sync::Arc;
+
+/// A physics world: terrain, robots, the clock.
+pub struct SimWorld {
+    pub physics: PhysicsWorld,
+    pub terrain: Terrain,
+    pub robots: Vec<SimRobot>,
+    cfg: SimConfig,
+    robot_cfg: RobotConfig,
+    model: Arc<RobotModel>,
+    steps: u64,
+}
+
+impl SimWorld {
+    /// A world with `scene`'s terrain and no robot yet.
+    pub fn new(
+        cfg: &SimConfig,
+        robot_cfg: &RobotConfig,
+        model: Arc<RobotModel>,
+        scene: &SceneConfig,
+    ) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vec3::new(0.0, 0.0, -cfg.gravity_mps2);
+        let p = &mut physics.integration_parameters;
+        p.dt = cfg.dt_s;
+        p.num_solver_iterations = cfg.solver_iterations;
+        p.num_internal_pgs_iterations = cfg.internal_pgs_iterations;
+        let terrain = terrain::build(&mut physics, scene);
+        Self {
+            physics,
+            terrain,
+            robots: Vec::new(),
+            cfg: cfg.clone(),
+            robot_cfg: robot_cfg.clone(),
+            model,
+            steps: 0,
+        }
+    }
+
+    /// Adds a robot standing at `world_from_base`; returns its index.
+    pub fn add_robot(&mut self, world_from_base: Pose, params: PhysicalParams) -> usize {
+        let r = SimRobot::build(
+            &mut self.physics,
+            self.model.clone(),
+            &self.robot_cfg,
+            self.cfg.joint_model,
+            world_from_base,
+            params,
+        );
+        if self.cfg.allow_sleeping {
+            for h in r.body_handles() {
+                if let Some(rb) = self.physics.bodies.get_mut(*h) {
+                    *rb.activation_mut() = RigidBodyActivation::active();
+                }
+            }
+        }
+        self.robots.push(r);
+        // Scene queries (the heightmap) see colliders only once the broad phase knows them.
+        //self.physics.detect_collisions(&(), &());
+        self.robots.len() - 1
+    }
+
+    /// The spawn pose of the robot config, shifted by `offset_xy` in m.
+    pub fn spawn_pose(&self, offset_xy: [f32; 2]) -> Pose {
+        let s = &self.robot_cfg.spawn;
+        Pose::from_parts(
+            Vec3::new(
+                s.base_xy_m[0] + offset_xy[0],
+                s.base_xy_m[1] + offset_xy[1],
+                s.base_height_m,
+            ),
+            Quat::from_rotation_z(s.base_yaw_rad),
+        )
+    }
+
+    /// Advances the physics by one dt.
+    pub fn step(&mut self) {
+        self.physics.step();
+        self.steps += 1;
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.cfg.dt_s as f64
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn dt_s(&self) -> f32 {
+        self.cfg.dt_s
+    }
+
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    pub fn robot_config(&self) -> &RobotConfig {
+        &self.robot_cfg
+    }
+
+    pub fn state(&self, robot: usize) -> RobotState {
+        self.robots[robot].state(&self.physics)
+    }
+
+    pub fn set_targets(&mut self, robot: usize, targets: &[f32; 12]) {
+        self.robots[robot].set_targets(&mut self.physics, targets);
+    }
+
+    /// The robot-centric heightmap on `grid` (defaults: the config's `heightmap`).
+    pub fn heightmap(&self, robot: usize, grid: Option<&GridConfig>) -> HeightMap {
+        let pose = *self.physics.bodies[self.robots[robot].base()].position();
+        sensing::heightmap(&self.physics, grid.unwrap_or(&self.cfg.heightmap), &pose)
+    }
+
+    /// The binary obstacle map on the config's `obstacle_map` grid.
+    pub fn obstacle_map(&self, robot: usize) -> Vec<u8> {
+        self.heightmap(robot, Some(&self.cfg.obstacle_map))
+            .obstacle_map(self.cfg.obstacle_threshold_m)
+    }
+
+    /// Which feet (FL, FR, RL, RR) touch anything.
+    pub fn foot_contacts(&self, robot: usize) -> [bool; NUM_FEET] {
+        let feet = self.robots[robot].foot_colliders();
+        std::array::from_fn(|i| sensing::in_contact(&self.physics, feet[i]))
+    }
+
+    /// Contact force on each foot during the last step, N.
+    pub fn foot_forces_n(&self, robot: usize) -> [f32; NUM_FEET] {
+        let feet = self.robots[robot].foot_colliders();
+        std::array::from_fn(|i| sensing::contact_force_n(&self.physics, feet[i], self.cfg.dt_s))
+    }
+
+    /// Number of robot colliders other than feet touching the terrain (trunk, thigh or calf collisions).
+    pub fn body_collisions(&self, robot: usize) -> usize {
+        let r = &self.robots[robot];
+        let feet = r.foot_colliders();
+        r.colliders()
+            .filter(|(h, _)| !feet.contains(h))
+            .filter(|(h, _)| sensing::in_contact(&self.physics, *h))
+            .count()
+    }
+
+    /// Pushes a robot: adds `dv_world` (m/s) to its base velocity.
+    pub fn push(&mut self, robot: usize, dv_world: Vec3) {
+        self.robots[robot].push(&mut self.physics, dv_world);
+    }
+
+    /// Puts a robot back at `world_from_base`, standing, at rest.
+    pub fn reset_robot(&mut self, robot: usize, world_from_base: Pose) {
+        self.robots[robot].reset(&mut self.physics, world_from_base);
+    }
+
+    /// Changes a robot's physical parameters (domain randomisation).
+    pub fn set_params(&mut self, robot: usize, params: PhysicalParams) {
+        self.robots[robot].set_params(&mut self.physics, params);
+    }
+
+    pub fn quarantine_dbg(&self) -> String {
+        format!("{:?}", self.physics.quarantine().bodies().len())
+    }
+    /// Total mechanical energy of a robot: kinetic + gravitational potential, J.
+    pub fn mechanical_energy_j(&self, robot: usize) -> f32 {
+        let g = self.cfg.gravity_mps2;
+        self.robots[robot]
+            .body_handles()
+            .iter()
+            .map(|h| {
+                let rb = &self.physics.bodies[*h];
+                let m = rb.mass();
+                let v = rb.linvel();
+                let w = rb.angvel();
+                let com = rb.center_of_mass();
+                let mp = rb.mass_properties().local_mprops;
+                let rot = *rb.rotation() * mp.principal_inertia_local_frame;
+                let w_local = rot.inverse() * w;
+                let rot_ke = 0.5 * (mp.principal_inertia() * w_local * w_local).element_sum();
+                0.5 * m * v.length_squared() + rot_ke + m * g * com.z
+            })
+            .sum()
+    }
+}
