@@ -40,10 +40,7 @@ pub fn projected_gravity(world_from_base: Quat) -> Vec3 {
 
 /// The gravity-aligned (yaw-only) frame of a pose: same origin, heading kept, roll and pitch dropped.
 pub fn yaw_frame(world_from_base: &Pose) -> Pose {
-    Pose::from_parts(
-        world_from_base.translation,
-        Quat::from_rotation_z(yaw(world_from_base.rotation)),
-    )
+    Pose::from_parts(world_from_base.translation, Quat::from_rotation_z(yaw(world_from_base.rotation)))
 }
 
 /// A world point expressed in the gravity-aligned robot frame of `world_from_base`.

@@ -54,10 +54,7 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
 
 fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
-    anyhow::ensure!(
-        a.seconds > 0.0 && a.seconds.is_finite(),
-        "--seconds must be a positive number"
-    );
+    anyhow::ensure!(a.seconds > 0.0 && a.seconds.is_finite(), "--seconds must be a positive number");
     let mut setup = a.setup.load()?;
     if let Some(j) = a.joint_model {
         setup.sim_cfg.joint_model = j;
@@ -66,9 +63,7 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         anyhow::ensure!(n > 0, "--solver-iterations must be at least 1");
         setup.sim_cfg.solver_iterations = n;
     }
-    let threads = a
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     anyhow::ensure!(threads > 0, "--threads must be at least 1");
     let nominal = PhysicalParams::nominal(&setup.robot_cfg);
     let mut batch = BatchSim::new(
@@ -101,17 +96,10 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         "scene": setup.scene.name,
     });
     if a.check {
-        let sep = stats
-            .iter()
-            .map(|s| s.max_joint_separation_m)
-            .fold(0.0, f32::max);
-        let fell = stats
-            .iter()
-            .filter(|s| s.max_tilt_deg > 60.0 || s.min_base_height_m < 0.12)
-            .count();
+        let sep = stats.iter().map(|s| s.max_joint_separation_m).fold(0.0, f32::max);
+        let fell = stats.iter().filter(|s| s.max_tilt_deg > 60.0 || s.min_base_height_m < 0.12).count();
         out["max_joint_separation_m"] = json!(sep);
-        out["mean_base_height_m"] =
-            json!(stats.iter().map(|s| s.mean_base_height_m).sum::<f32>() / stats.len() as f32);
+        out["mean_base_height_m"] = json!(stats.iter().map(|s| s.mean_base_height_m).sum::<f32>() / stats.len() as f32);
         out["fallen_robots"] = json!(fell);
     }
     if a.json {

@@ -9,10 +9,7 @@ use std::sync::Arc;
 /// Embedded copies of the named scenes under `configs/scenes/`.
 const EMBEDDED_SCENES: &[(&str, &str)] = &[
     ("flat", include_str!("../../configs/scenes/flat.toml")),
-    (
-        "obstacles",
-        include_str!("../../configs/scenes/obstacles.toml"),
-    ),
+    ("obstacles", include_str!("../../configs/scenes/obstacles.toml")),
 ];
 
 /// Config selection shared by simulation commands.
@@ -47,9 +44,7 @@ impl SetupArgs {
         let mut out = Vec::new();
         for s in &self.sets {
             let Some((prefix, rest)) = s.split_once('.') else {
-                anyhow::bail!(
-                    "--set `{s}`: expected CONFIG.KEY=VALUE with CONFIG one of robot, sim, scene"
-                );
+                anyhow::bail!("--set `{s}`: expected CONFIG.KEY=VALUE with CONFIG one of robot, sim, scene");
             };
             if !["robot", "sim", "scene"].contains(&prefix) {
                 anyhow::bail!("--set `{s}`: unknown config `{prefix}` (robot, sim, scene)");
@@ -62,21 +57,14 @@ impl SetupArgs {
     }
 
     pub fn load(&self) -> anyhow::Result<Setup> {
-        let robot_cfg =
-            config::load::<RobotConfig>(self.robot.as_deref(), &self.sets_for("robot")?)?.value;
+        let robot_cfg = config::load::<RobotConfig>(self.robot.as_deref(), &self.sets_for("robot")?)?.value;
         let sim_cfg = config::load::<SimConfig>(self.sim.as_deref(), &self.sets_for("sim")?)?.value;
         let scene = load_scene(&self.scene, &self.sets_for("scene")?)?;
-        let model = robot::load(&robot_cfg)
-            .with_context(|| format!("loading robot {}", robot_cfg.urdf.display()))?;
+        let model = robot::load(&robot_cfg).with_context(|| format!("loading robot {}", robot_cfg.urdf.display()))?;
         for w in &model.warnings {
             eprintln!("warning: {w}");
         }
-        Ok(Setup {
-            robot_cfg,
-            sim_cfg,
-            scene,
-            model: Arc::new(model),
-        })
+        Ok(Setup { robot_cfg, sim_cfg, scene, model: Arc::new(model) })
     }
 }
 
@@ -92,10 +80,7 @@ pub fn load_scene(name_or_path: &str, sets: &[String]) -> anyhow::Result<SceneCo
     }
     let Some((_, text)) = EMBEDDED_SCENES.iter().find(|(n, _)| *n == name_or_path) else {
         let known: Vec<&str> = EMBEDDED_SCENES.iter().map(|(n, _)| *n).collect();
-        anyhow::bail!(
-            "unknown scene `{name_or_path}`: give a TOML file or one of {}",
-            known.join(", ")
-        );
+        anyhow::bail!("unknown scene `{name_or_path}`: give a TOML file or one of {}", known.join(", "));
     };
     let origin = format!("configs/scenes/{name_or_path}.toml (embedded default)");
     let _ = SceneConfig::NAME;

@@ -27,10 +27,7 @@ pub fn run(c: ConfigCmd) -> anyhow::Result<ExitCode> {
     let names: Vec<String> = match &a.name {
         Some(n) => vec![n.clone()],
         None => {
-            anyhow::ensure!(
-                a.config.is_none() && a.sets.is_empty(),
-                "--config and --set need a config NAME"
-            );
+            anyhow::ensure!(a.config.is_none() && a.sets.is_empty(), "--config and --set need a config NAME");
             config::KNOWN.iter().map(|(n, _)| n.to_string()).collect()
         }
     };

@@ -21,10 +21,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(
-        args.seconds > 0.0 && args.seconds.is_finite(),
-        "--seconds must be a positive number"
-    );
+    anyhow::ensure!(args.seconds > 0.0 && args.seconds.is_finite(), "--seconds must be a positive number");
     let setup = args.setup.load()?;
     let nominal = PhysicalParams::nominal(&setup.robot_cfg);
     let mut batch = BatchSim::new(
@@ -65,11 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         );
         println!(
             "base z     final {:.3} m, mean {:.3} m, min {:.3} m; tilt final {:.1} deg, max {:.1} deg",
-            s.final_base_height_m,
-            s.mean_base_height_m,
-            s.min_base_height_m,
-            s.final_tilt_deg,
-            s.max_tilt_deg
+            s.final_base_height_m, s.mean_base_height_m, s.min_base_height_m, s.final_tilt_deg, s.max_tilt_deg
         );
         println!(
             "moved      {:.3} m from ({:.2}, {:.2}) to ({:.2}, {:.2})",

@@ -12,7 +12,7 @@ mod robot;
 mod scene;
 mod sim;
 
-pub use robot::{CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
+pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
 
@@ -32,11 +32,7 @@ pub enum ConfigError {
     #[error("config file {path} is not valid TOML: {message}")]
     Syntax { path: String, message: String },
     #[error("config file {path}: key `{key}`: {message}")]
-    Invalid {
-        path: String,
-        key: String,
-        message: String,
-    },
+    Invalid { path: String, key: String, message: String },
     #[error("bad --set `{arg}`: {message}")]
     Set { arg: String, message: String },
     #[error("unknown config `{name}`; known configs: {known}")]
@@ -79,11 +75,9 @@ impl ConfigSource {
         match self {
             ConfigSource::File(p) => p.parent().map(Path::to_path_buf).unwrap_or_default(),
             // The embedded copy refers to files of the source tree it was built from.
-            ConfigSource::Embedded(p) => Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join(p)
-                .parent()
-                .map(Path::to_path_buf)
-                .unwrap_or_default(),
+            ConfigSource::Embedded(p) => {
+                Path::new(env!("CARGO_MANIFEST_DIR")).join(p).parent().map(Path::to_path_buf).unwrap_or_default()
+            }
         }
     }
 }
@@ -104,10 +98,7 @@ pub fn load<T: ConfigFile>(path: Option<&Path>, sets: &[String]) -> Result<Loade
             if local.is_file() {
                 (read(local)?, ConfigSource::File(local.to_path_buf()))
             } else {
-                (
-                    T::EMBEDDED.to_string(),
-                    ConfigSource::Embedded(T::DEFAULT_PATH),
-                )
+                (T::EMBEDDED.to_string(), ConfigSource::Embedded(T::DEFAULT_PATH))
             }
         }
     };
@@ -117,51 +108,28 @@ pub fn load<T: ConfigFile>(path: Option<&Path>, sets: &[String]) -> Result<Loade
 }
 
 fn read(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Io { path: path.to_path_buf(), source })
 }
 
 /// Parses config text (named `origin` in errors), applies `sets`, validates.
-pub fn parse_str<T: ConfigFile>(
-    text: &str,
-    origin: &str,
-    sets: &[String],
-) -> Result<T, ConfigError> {
-    let mut table: toml::Table =
-        text.parse()
-            .map_err(|e: toml::de::Error| ConfigError::Syntax {
-                path: origin.to_string(),
-                message: e.to_string(),
-            })?;
+pub fn parse_str<T: ConfigFile>(text: &str, origin: &str, sets: &[String]) -> Result<T, ConfigError> {
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Syntax { path: origin.to_string(), message: e.to_string() })?;
     for arg in sets {
         apply_set(&mut table, arg)?;
     }
     let value: T = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
         let key = e.path().to_string();
-        ConfigError::Invalid {
-            path: origin.to_string(),
-            key,
-            message: e.into_inner().to_string(),
-        }
+        ConfigError::Invalid { path: origin.to_string(), key, message: e.into_inner().to_string() }
     })?;
-    value
-        .validate()
-        .map_err(|(key, message)| ConfigError::Invalid {
-            path: origin.to_string(),
-            key,
-            message,
-        })?;
+    value.validate().map_err(|(key, message)| ConfigError::Invalid { path: origin.to_string(), key, message })?;
     Ok(value)
 }
 
 /// Applies one `key.sub=value` overlay; the value is TOML (`0.3`, `true`, `[1, 2]`) or else a bare string.
 fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
-    let err = |message: &str| ConfigError::Set {
-        arg: arg.to_string(),
-        message: message.to_string(),
-    };
+    let err = |message: &str| ConfigError::Set { arg: arg.to_string(), message: message.to_string() };
     let Some((key, raw)) = arg.split_once('=') else {
         return Err(err("expected key=value"));
     };
@@ -170,18 +138,14 @@ fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
         return Err(err("empty key"));
     }
     let value = match format!("v = {raw}").parse::<toml::Table>() {
-        Ok(mut t) => t
-            .remove("v")
-            .unwrap_or_else(|| toml::Value::String(raw.to_string())),
+        Ok(mut t) => t.remove("v").unwrap_or_else(|| toml::Value::String(raw.to_string())),
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();
     let (last, parents) = parts.split_last().ok_or_else(|| err("empty key"))?;
     let mut cur = table;
     for part in parents {
-        let entry = cur
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         cur = match entry {
             toml::Value::Table(t) => t,
             _ => return Err(err(&format!("`{part}` is not a table"))),
@@ -198,11 +162,7 @@ pub fn to_toml<T: Serialize>(value: &T) -> anyhow::Result<String> {
 
 /// Resolves a path that may be relative to `base_dir`.
 pub(crate) fn resolve(base_dir: &Path, p: &Path) -> PathBuf {
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        base_dir.join(p)
-    }
+    if p.is_absolute() { p.to_path_buf() } else { base_dir.join(p) }
 }
 
 /// The names `lure config show` knows, with their default files.
@@ -213,15 +173,8 @@ pub const KNOWN: &[(&str, &str)] = &[
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
-pub fn show(
-    name: &str,
-    path: Option<&Path>,
-    sets: &[String],
-) -> Result<(String, String), anyhow::Error> {
-    fn render<T: ConfigFile>(
-        path: Option<&Path>,
-        sets: &[String],
-    ) -> anyhow::Result<(String, String)> {
+pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String, String), anyhow::Error> {
+    fn render<T: ConfigFile>(path: Option<&Path>, sets: &[String]) -> anyhow::Result<(String, String)> {
         let loaded = load::<T>(path, sets)?;
         Ok((loaded.source.describe(), to_toml(&loaded.value)?))
     }
@@ -254,21 +207,16 @@ mod tests {
 
     #[test]
     fn unknown_key_names_file_and_key() {
-        let e =
-            parse_str::<SimConfig>("[heightmap]\nnx = 3\nbogus = 1\n", "x.toml", &[]).unwrap_err();
+        let e = parse_str::<SimConfig>("[heightmap]\nnx = 3\nbogus = 1\n", "x.toml", &[]).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("x.toml") && msg.contains("bogus"), "{msg}");
     }
 
     #[test]
     fn wrong_type_names_key_and_expectation() {
-        let e = parse_str::<RobotConfig>("[pd]\nkp_nm_per_rad = \"stiff\"\n", "r.toml", &[])
-            .unwrap_err();
+        let e = parse_str::<RobotConfig>("[pd]\nkp_nm_per_rad = \"stiff\"\n", "r.toml", &[]).unwrap_err();
         let msg = e.to_string();
-        assert!(
-            msg.contains("pd.kp_nm_per_rad") && msg.contains("expected"),
-            "{msg}"
-        );
+        assert!(msg.contains("pd.kp_nm_per_rad") && msg.contains("expected"), "{msg}");
     }
 
     #[test]

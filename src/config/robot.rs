@@ -28,23 +28,42 @@ pub struct RobotConfig {
     pub collision: CollisionConfig,
 }
 
+/// How the PD law reaches the joints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Actuation {
+    /// The torque is computed every physics step from the joint state and applied to the two bodies of
+    /// the joint, as on the robot (and in legged_gym): exact, clipped, no extra solver rows.
+    Explicit,
+    /// rapier's force-based joint motor: an implicit spring-damper solved with the joint constraints.
+    /// Stable at any gain, but only as exact as the solver has iterations.
+    Implicit,
+}
+
 /// PD actuation: torque = kp (q_target - q) - kd qdot, clipped to the URDF effort limit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdConfig {
-    /// Stiffness in N m/rad. Default 20 (legged_gym / unitree_rl_gym Go2). Real range 20-40.
+    /// How the torque law is applied. Default `explicit` (see README, "Simulator").
+    pub actuation: Actuation,
+    /// Stiffness in N m/rad. Default 40. Real range 20-40: at 20 (legged_gym's Go2 value) this 15 kg robot
+    /// sags 8 cm from the 0.9 / -1.8 rad stance and stands pitched by 7 deg (README, "Simulator").
     pub kp_nm_per_rad: f32,
-    /// Damping in N m s/rad. Default 0.5. Real range 0.5-1.
+    /// Damping in N m s/rad. Default 1.0. Real range 0.5-1.
     pub kd_nm_s_per_rad: f32,
     /// Multiplies every URDF effort limit (N m). Default 1.0.
     pub effort_scale: f32,
+    /// Reflected rotor inertia of each joint's motor and gearbox, kg m^2. Default 0.01 (the figure
+    /// MuJoCo Menagerie's Go2 uses). With impulse joints it is added to the child link's inertia about
+    /// the joint axis; with multibody joints it is the joint's exact armature.
+    pub armature_kg_m2: f32,
 }
 
 /// Where the robot starts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SpawnConfig {
-    /// Base height above the ground in m at reset, legs in the standing pose. Default 0.30.
+    /// Base height above the ground in m at reset, legs in the standing pose. Default 0.29.
     pub base_height_m: f32,
     /// Base position x, y in the world in m. Default [0, 0].
     pub base_xy_m: [f32; 2],
@@ -68,10 +87,8 @@ pub struct CollisionConfig {
 impl Default for RobotConfig {
     fn default() -> Self {
         let legs = ["FL", "FR", "RL", "RR"];
-        let joint_names = legs
-            .iter()
-            .flat_map(|l| ["hip", "thigh", "calf"].map(|j| format!("{l}_{j}_joint")))
-            .collect();
+        let joint_names =
+            legs.iter().flat_map(|l| ["hip", "thigh", "calf"].map(|j| format!("{l}_{j}_joint"))).collect();
         Self {
             urdf: PathBuf::from("../assets/robots/go2/go2.urdf"),
             base_link: "base".into(),
@@ -88,30 +105,24 @@ impl Default for RobotConfig {
 impl Default for PdConfig {
     fn default() -> Self {
         Self {
-            kp_nm_per_rad: 20.0,
-            kd_nm_s_per_rad: 0.5,
+            actuation: Actuation::Explicit,
+            kp_nm_per_rad: 40.0,
+            kd_nm_s_per_rad: 1.0,
             effort_scale: 1.0,
+            armature_kg_m2: 0.01,
         }
     }
 }
 
 impl Default for SpawnConfig {
     fn default() -> Self {
-        Self {
-            base_height_m: 0.30,
-            base_xy_m: [0.0, 0.0],
-            base_yaw_rad: 0.0,
-        }
+        Self { base_height_m: 0.29, base_xy_m: [0.0, 0.0], base_yaw_rad: 0.0 }
     }
 }
 
 impl Default for CollisionConfig {
     fn default() -> Self {
-        Self {
-            replace_cylinder_with_capsule: true,
-            friction: 1.0,
-            self_collisions: false,
-        }
+        Self { replace_cylinder_with_capsule: true, friction: 1.0, self_collisions: false }
     }
 }
 
@@ -127,37 +138,28 @@ impl ConfigFile for RobotConfig {
     fn validate(&self) -> Result<(), (String, String)> {
         let bad = |k: &str, m: String| Err((k.to_string(), m));
         if self.joint_names.len() != 12 {
-            return bad(
-                "joint_names",
-                format!("expected 12 joints, got {}", self.joint_names.len()),
-            );
+            return bad("joint_names", format!("expected 12 joints, got {}", self.joint_names.len()));
         }
         if self.foot_links.len() != 4 {
-            return bad(
-                "foot_links",
-                format!("expected 4 feet, got {}", self.foot_links.len()),
-            );
+            return bad("foot_links", format!("expected 4 feet, got {}", self.foot_links.len()));
         }
         if self.default_joint_pos_rad.len() != 12 {
             return bad(
                 "default_joint_pos_rad",
-                format!(
-                    "expected 12 values, got {}",
-                    self.default_joint_pos_rad.len()
-                ),
+                format!("expected 12 values, got {}", self.default_joint_pos_rad.len()),
             );
         }
         if !(self.pd.kp_nm_per_rad >= 0.0 && self.pd.kd_nm_s_per_rad >= 0.0) {
             return bad("pd", "gains must be non-negative".into());
         }
+        if !(self.pd.armature_kg_m2 >= 0.0) {
+            return bad("pd.armature_kg_m2", "expected a non-negative inertia in kg m^2".into());
+        }
         if !(self.pd.effort_scale > 0.0) {
             return bad("pd.effort_scale", "expected a positive number".into());
         }
         if !(self.spawn.base_height_m > 0.0) {
-            return bad(
-                "spawn.base_height_m",
-                "expected a positive height in m".into(),
-            );
+            return bad("spawn.base_height_m", "expected a positive height in m".into());
         }
         Ok(())
     }

@@ -39,18 +39,9 @@ pub enum ObstacleConfig {
         yaw_rad: f32,
     },
     /// An upright cylinder.
-    Cylinder {
-        position_m: [f32; 2],
-        radius_m: f32,
-        height_m: f32,
-    },
+    Cylinder { position_m: [f32; 2], radius_m: f32, height_m: f32 },
     /// A tire lying flat: a ring of `outer_radius_m`, its tread `width_m` wide and `height_m` high.
-    Tire {
-        position_m: [f32; 2],
-        outer_radius_m: f32,
-        width_m: f32,
-        height_m: f32,
-    },
+    Tire { position_m: [f32; 2], outer_radius_m: f32, width_m: f32, height_m: f32 },
 }
 
 /// A heightfield patch centred at `center_m`, heights drawn from a seeded generator.
@@ -71,33 +62,19 @@ pub struct HeightfieldConfig {
 
 impl Default for SceneConfig {
     fn default() -> Self {
-        Self {
-            name: "flat".into(),
-            ground: GroundConfig::default(),
-            obstacles: Vec::new(),
-            heightfield: None,
-        }
+        Self { name: "flat".into(), ground: GroundConfig::default(), obstacles: Vec::new(), heightfield: None }
     }
 }
 
 impl Default for GroundConfig {
     fn default() -> Self {
-        Self {
-            friction: 1.0,
-            size_m: 200.0,
-        }
+        Self { friction: 1.0, size_m: 200.0 }
     }
 }
 
 impl Default for HeightfieldConfig {
     fn default() -> Self {
-        Self {
-            center_m: [0.0, 0.0],
-            size_m: 8.0,
-            samples: 81,
-            amplitude_m: 0.03,
-            seed: 0,
-        }
+        Self { center_m: [0.0, 0.0], size_m: 8.0, samples: 81, amplitude_m: 0.03, seed: 0 }
     }
 }
 
@@ -110,34 +87,18 @@ impl ConfigFile for SceneConfig {
         for (i, o) in self.obstacles.iter().enumerate() {
             let positive = match o {
                 ObstacleConfig::Box { size_m, .. } => size_m.iter().all(|s| *s > 0.0),
-                ObstacleConfig::Cylinder {
-                    radius_m, height_m, ..
-                } => *radius_m > 0.0 && *height_m > 0.0,
-                ObstacleConfig::Tire {
-                    outer_radius_m,
-                    width_m,
-                    height_m,
-                    ..
-                } => {
-                    *outer_radius_m > 0.0
-                        && *width_m > 0.0
-                        && *height_m > 0.0
-                        && width_m < outer_radius_m
+                ObstacleConfig::Cylinder { radius_m, height_m, .. } => *radius_m > 0.0 && *height_m > 0.0,
+                ObstacleConfig::Tire { outer_radius_m, width_m, height_m, .. } => {
+                    *outer_radius_m > 0.0 && *width_m > 0.0 && *height_m > 0.0 && width_m < outer_radius_m
                 }
             };
             if !positive {
-                return Err((
-                    format!("obstacles[{i}]"),
-                    "dimensions must be positive (tire: width < radius)".into(),
-                ));
+                return Err((format!("obstacles[{i}]"), "dimensions must be positive (tire: width < radius)".into()));
             }
         }
         if let Some(h) = &self.heightfield {
             if h.samples < 2 || !(h.size_m > 0.0) {
-                return Err((
-                    "heightfield".into(),
-                    "expected samples >= 2 and a positive size_m".into(),
-                ));
+                return Err(("heightfield".into(), "expected samples >= 2 and a positive size_m".into()));
             }
         }
         Ok(())

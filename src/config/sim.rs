@@ -23,10 +23,18 @@ pub struct SimConfig {
     pub gravity_mps2: f32,
     /// Joint formulation. Default `impulse` (chosen by `lure bench sim`, see README).
     pub joint_model: JointModel,
-    /// Solver iterations per step (rapier `num_solver_iterations`). Default 4.
+    /// Solver iterations (substeps) per step (rapier `num_solver_iterations`). Default 2.
     pub solver_iterations: usize,
-    /// Internal PGS iterations per solver iteration. Default 1.
+    /// Internal PGS iterations per solver iteration. Default 3.
     pub internal_pgs_iterations: usize,
+    /// Stabilisation (unbiased) iterations per solver iteration. Default 0.
+    pub stabilization_iterations: usize,
+    /// Warm-start joint impulses from the previous step (rapier `warmstart_joints`): joint chains converge
+    /// in fewer iterations. Default true.
+    pub warmstart_joints: bool,
+    /// Continuous collision detection against fast motion. Default false: at dt 0.005 s and a robot's
+    /// speeds nothing tunnels through 0.1 m obstacles.
+    pub ccd: bool,
     /// Let bodies at rest fall asleep. Default false: a sleeping robot looks fast and senses nothing.
     pub allow_sleeping: bool,
     /// Robot-centric heightmap scanned by ray casts (the velocity tracker's input).
@@ -100,8 +108,11 @@ impl Default for SimConfig {
             dt_s: 0.005,
             gravity_mps2: 9.81,
             joint_model: JointModel::Impulse,
-            solver_iterations: 4,
-            internal_pgs_iterations: 1,
+            solver_iterations: 2,
+            internal_pgs_iterations: 3,
+            stabilization_iterations: 0,
+            warmstart_joints: true,
+            ccd: false,
             allow_sleeping: false,
             heightmap: GridConfig::default(),
             obstacle_map: GridConfig {
@@ -147,12 +158,7 @@ impl Default for RandomizationConfig {
 
 impl Default for PatternConfig {
     fn default() -> Self {
-        Self {
-            stand_s: 1.0,
-            freq_hz: 2.0,
-            thigh_amp_rad: 0.25,
-            calf_amp_rad: 0.4,
-        }
+        Self { stand_s: 1.0, freq_hz: 2.0, thigh_amp_rad: 0.25, calf_amp_rad: 0.4 }
     }
 }
 
@@ -169,21 +175,12 @@ impl ConfigFile for SimConfig {
         if self.solver_iterations == 0 {
             return bad("solver_iterations", "expected at least 1");
         }
-        for (key, g) in [
-            ("heightmap", &self.heightmap),
-            ("obstacle_map", &self.obstacle_map),
-        ] {
+        for (key, g) in [("heightmap", &self.heightmap), ("obstacle_map", &self.obstacle_map)] {
             if g.nx == 0 || g.ny == 0 {
-                return Err((
-                    format!("{key}.nx"),
-                    "grid needs at least one sample per axis".into(),
-                ));
+                return Err((format!("{key}.nx"), "grid needs at least one sample per axis".into()));
             }
             if !(g.ray_length_m > 0.0) {
-                return Err((
-                    format!("{key}.ray_length_m"),
-                    "expected a positive length in m".into(),
-                ));
+                return Err((format!("{key}.ray_length_m"), "expected a positive length in m".into()));
             }
         }
         let r = &self.randomization;
@@ -195,10 +192,7 @@ impl ConfigFile for SimConfig {
             ("motor_strength", r.motor_strength),
         ] {
             if !(lo <= hi) {
-                return Err((
-                    format!("randomization.{key}"),
-                    format!("expected [low, high], got [{lo}, {hi}]"),
-                ));
+                return Err((format!("randomization.{key}"), format!("expected [low, high], got [{lo}, {hi}]")));
             }
         }
         Ok(())

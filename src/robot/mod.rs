@@ -17,28 +17,14 @@ use rapier3d::math::Matrix as Mat3;
 pub enum RobotError {
     #[error("cannot read URDF {path}: {message}")]
     Read { path: String, message: String },
-    #[error(
-        "URDF {path}: joint `{joint}` named in the robot config is not in the file (its joints: {known})"
-    )]
-    MissingJoint {
-        path: String,
-        joint: String,
-        known: String,
-    },
+    #[error("URDF {path}: joint `{joint}` named in the robot config is not in the file (its joints: {known})")]
+    MissingJoint { path: String, joint: String, known: String },
     #[error("URDF {path}: link `{link}` named in the robot config is not in the file")]
     MissingLink { path: String, link: String },
     #[error("URDF {path}: joint `{joint}`: {message}")]
-    BadJoint {
-        path: String,
-        joint: String,
-        message: String,
-    },
+    BadJoint { path: String, joint: String, message: String },
     #[error("URDF {path}: link `{link}`: {message}")]
-    BadLink {
-        path: String,
-        link: String,
-        message: String,
-    },
+    BadLink { path: String, link: String, message: String },
 }
 
 /// A collision primitive, in URDF conventions (cylinders and capsules along their local z).

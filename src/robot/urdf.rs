@@ -9,34 +9,21 @@ use std::collections::{BTreeMap, VecDeque};
 fn pose_of(p: &urdf_rs::Pose) -> Pose {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;
-    Pose::from_parts(
-        Vec3::new(x as f32, y as f32, z as f32),
-        quat_from_rpy(r as f32, pi as f32, ya as f32),
-    )
+    Pose::from_parts(Vec3::new(x as f32, y as f32, z as f32), quat_from_rpy(r as f32, pi as f32, ya as f32))
 }
 
 /// Reads the URDF the robot config names and resolves its joints and feet.
 pub fn load(cfg: &RobotConfig) -> Result<RobotModel, RobotError> {
     let path = cfg.urdf.display().to_string();
-    let robot = urdf_rs::read_file(&cfg.urdf).map_err(|e| RobotError::Read {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
+    let robot =
+        urdf_rs::read_file(&cfg.urdf).map_err(|e| RobotError::Read { path: path.clone(), message: e.to_string() })?;
     from_urdf(&robot, cfg, &path)
 }
 
 /// Builds the model from a parsed URDF; `path` only names it in errors.
-pub fn from_urdf(
-    robot: &urdf_rs::Robot,
-    cfg: &RobotConfig,
-    path: &str,
-) -> Result<RobotModel, RobotError> {
-    let links: BTreeMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    let missing_link = |link: &str| RobotError::MissingLink {
-        path: path.to_string(),
-        link: link.to_string(),
-    };
+pub fn from_urdf(robot: &urdf_rs::Robot, cfg: &RobotConfig, path: &str) -> Result<RobotModel, RobotError> {
+    let links: BTreeMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let missing_link = |link: &str| RobotError::MissingLink { path: path.to_string(), link: link.to_string() };
     if !links.contains_key(cfg.base_link.as_str()) {
         return Err(missing_link(&cfg.base_link));
     }
@@ -50,34 +37,19 @@ pub fn from_urdf(
                 known: known.join(", "),
             });
         };
-        let bad = |message: String| RobotError::BadJoint {
-            path: path.to_string(),
-            joint: name.clone(),
-            message,
-        };
-        if !matches!(
-            j.joint_type,
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
-        ) {
-            return Err(bad(format!(
-                "expected a revolute joint, found {:?}",
-                j.joint_type
-            )));
+        let bad = |message: String| RobotError::BadJoint { path: path.to_string(), joint: name.clone(), message };
+        if !matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous) {
+            return Err(bad(format!("expected a revolute joint, found {:?}", j.joint_type)));
         }
         let a = j.axis.xyz.0;
         if (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt() < 1e-9 {
             return Err(bad("zero rotation axis".into()));
         }
         if !(j.limit.effort > 0.0) {
-            return Err(bad(
-                "no positive effort limit: PD torques need one to clip to".into(),
-            ));
+            return Err(bad("no positive effort limit: PD torques need one to clip to".into()));
         }
         if j.joint_type == urdf_rs::JointType::Revolute && !(j.limit.lower <= j.limit.upper) {
-            return Err(bad(format!(
-                "lower limit {} above upper limit {}",
-                j.limit.lower, j.limit.upper
-            )));
+            return Err(bad(format!("lower limit {} above upper limit {}", j.limit.lower, j.limit.upper)));
         }
     }
 
@@ -90,11 +62,7 @@ pub fn from_urdf(
     let new_body = |link: &str| BodyModel {
         link: link.to_string(),
         merged_links: Vec::new(),
-        inertial: Inertial {
-            mass_kg: 0.0,
-            com_in_body: Vec3::ZERO,
-            inertia: Mat3::ZERO,
-        },
+        inertial: Inertial { mass_kg: 0.0, com_in_body: Vec3::ZERO, inertia: Mat3::ZERO },
         colliders: Vec::new(),
     };
     bodies.push(new_body(&cfg.base_link));
@@ -110,10 +78,7 @@ pub fn from_urdf(
                 message: message.to_string(),
             };
             if !links.contains_key(child) {
-                return Err(link_err(&format!(
-                    "child of joint `{}` is not defined",
-                    j.name
-                )));
+                return Err(link_err(&format!("child of joint `{}` is not defined", j.name)));
             }
             if link_body.contains_key(child) {
                 return Err(link_err("reached twice: the URDF is not a tree"));
@@ -134,9 +99,7 @@ pub fn from_urdf(
                     return Err(RobotError::BadJoint {
                         path: path.to_string(),
                         joint: j.name.clone(),
-                        message: format!(
-                            "a movable ({t:?}) joint that the robot config's joint_names does not list"
-                        ),
+                        message: format!("a movable ({t:?}) joint that the robot config's joint_names does not list"),
                     });
                 }
             }
@@ -167,43 +130,28 @@ pub fn from_urdf(
             let r = Mat3::from_quat(frame.rotation);
             b.inertial = combine(
                 b.inertial,
-                Inertial {
-                    mass_kg: m,
-                    com_in_body: frame.translation,
-                    inertia: r * local * r.transpose(),
-                },
+                Inertial { mass_kg: m, com_in_body: frame.translation, inertia: r * local * r.transpose() },
             );
         }
         for c in &link.collision {
             let body_from_shape = *body_from_link * pose_of(&c.origin);
             let shape = match &c.geometry {
-                urdf_rs::Geometry::Box { size } => Shape::Box {
-                    half_extents: Vec3::new(size.0[0] as f32, size.0[1] as f32, size.0[2] as f32)
-                        * 0.5,
-                },
-                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere {
-                    radius: *radius as f32,
-                },
-                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
-                    radius: *radius as f32,
-                    half_length: *length as f32 * 0.5,
-                },
-                urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
-                    radius: *radius as f32,
-                    half_length: *length as f32 * 0.5,
-                },
+                urdf_rs::Geometry::Box { size } => {
+                    Shape::Box { half_extents: Vec3::new(size.0[0] as f32, size.0[1] as f32, size.0[2] as f32) * 0.5 }
+                }
+                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius as f32 },
+                urdf_rs::Geometry::Cylinder { radius, length } => {
+                    Shape::Cylinder { radius: *radius as f32, half_length: *length as f32 * 0.5 }
+                }
+                urdf_rs::Geometry::Capsule { radius, length } => {
+                    Shape::Capsule { radius: *radius as f32, half_length: *length as f32 * 0.5 }
+                }
                 urdf_rs::Geometry::Mesh { filename, .. } => {
-                    warnings.push(format!(
-                        "link `{link_name}`: mesh collision `{filename}` skipped (primitives only)"
-                    ));
+                    warnings.push(format!("link `{link_name}`: mesh collision `{filename}` skipped (primitives only)"));
                     continue;
                 }
             };
-            b.colliders.push(ColliderModel {
-                link: link_name.clone(),
-                shape,
-                body_from_shape,
-            });
+            b.colliders.push(ColliderModel { link: link_name.clone(), shape, body_from_shape });
         }
     }
     for b in &mut bodies {
@@ -226,9 +174,7 @@ pub fn from_urdf(
                 message: format!("not reachable from base link `{}`", cfg.base_link),
             });
         };
-        let Some(j) = robot.joints.iter().find(|j| &j.name == name) else {
-            unreachable!("checked above")
-        };
+        let Some(j) = robot.joints.iter().find(|j| &j.name == name) else { unreachable!("checked above") };
         let a = j.axis.xyz.0;
         let continuous = j.joint_type == urdf_rs::JointType::Continuous;
         joints.push(JointModel {
@@ -237,16 +183,8 @@ pub fn from_urdf(
             child,
             parent_from_joint,
             axis: Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32).normalize(),
-            lower_rad: if continuous {
-                f32::NEG_INFINITY
-            } else {
-                j.limit.lower as f32
-            },
-            upper_rad: if continuous {
-                f32::INFINITY
-            } else {
-                j.limit.upper as f32
-            },
+            lower_rad: if continuous { f32::NEG_INFINITY } else { j.limit.lower as f32 },
+            upper_rad: if continuous { f32::INFINITY } else { j.limit.upper as f32 },
             effort_nm: j.limit.effort as f32,
             velocity_radps: j.limit.velocity as f32,
         });
@@ -266,13 +204,7 @@ pub fn from_urdf(
         }
         feet.push((body, foot.clone()));
     }
-    Ok(RobotModel {
-        name: robot.name.clone(),
-        bodies,
-        joints,
-        feet,
-        warnings,
-    })
+    Ok(RobotModel { name: robot.name.clone(), bodies, joints, feet, warnings })
 }
 
 /// Combines two sets of mass properties given in the same frame (parallel-axis theorem).
@@ -287,11 +219,7 @@ fn combine(a: Inertial, b: Inertial) -> Inertial {
         let outer = Mat3::from_cols(d * d.x, d * d.y, d * d.z);
         i.inertia + (Mat3::IDENTITY * d.length_squared() - outer) * i.mass_kg
     };
-    Inertial {
-        mass_kg: m,
-        com_in_body: com,
-        inertia: shift(&a) + shift(&b),
-    }
+    Inertial { mass_kg: m, com_in_body: com, inertia: shift(&a) + shift(&b) }
 }
 
 #[cfg(test)]
@@ -309,21 +237,13 @@ mod tests {
         let m = go2();
         assert_eq!(m.bodies.len(), 13);
         assert_eq!(m.joints.len(), 12);
-        assert!(
-            (m.total_mass_kg() - 15.017).abs() < 0.01,
-            "{}",
-            m.total_mass_kg()
-        );
+        assert!((m.total_mass_kg() - 15.017).abs() < 0.01, "{}", m.total_mass_kg());
         let calf = &m.joints[2];
         assert_eq!(calf.name, "FL_calf_joint");
         assert_eq!(calf.effort_nm, 45.43);
         assert!((calf.parent_from_joint.translation.z + 0.213).abs() < 1e-6);
         // The foot link is merged into the calf body.
-        assert!(
-            m.bodies[m.feet[0].0]
-                .merged_links
-                .contains(&"FL_foot".to_string())
-        );
+        assert!(m.bodies[m.feet[0].0].merged_links.contains(&"FL_foot".to_string()));
         let _ = RobotConfig::NAME;
     }
 
@@ -335,19 +255,12 @@ mod tests {
         let (body, _) = &m.feet[0];
         let foot = poses[*body].transform_point(Vec3::new(0.0, 0.0, -0.213));
         assert!((foot.x - 0.1934).abs() < 1e-3, "{foot:?}");
-        assert!(
-            (foot.z + 2.0 * 0.213 * 0.9f32.cos()).abs() < 1e-3,
-            "{foot:?}"
-        );
+        assert!((foot.z + 2.0 * 0.213 * 0.9f32.cos()).abs() < 1e-3, "{foot:?}");
     }
 
     #[test]
     fn combine_uses_parallel_axis() {
-        let p = |x: f32| Inertial {
-            mass_kg: 1.0,
-            com_in_body: Vec3::new(x, 0.0, 0.0),
-            inertia: Mat3::ZERO,
-        };
+        let p = |x: f32| Inertial { mass_kg: 1.0, com_in_body: Vec3::new(x, 0.0, 0.0), inertia: Mat3::ZERO };
         let c = combine(p(1.0), p(-1.0));
         assert_eq!(c.com_in_body, Vec3::ZERO);
         assert!((c.inertia.y_axis.y - 2.0).abs() < 1e-6 && c.inertia.x_axis.x.abs() < 1e-6);

@@ -47,16 +47,13 @@ impl BatchSim {
         params: impl Fn(usize) -> PhysicalParams,
     ) -> anyhow::Result<Self> {
         let threads = threads.max(1);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let n_worlds = match layout {
             Layout::Separate => robots,
             Layout::Shared => threads.min(robots).max(1),
         };
-        let mut worlds: Vec<SimWorld> = (0..n_worlds)
-            .map(|_| SimWorld::new(cfg, robot_cfg, model.clone(), scene))
-            .collect();
+        let mut worlds: Vec<SimWorld> =
+            (0..n_worlds).map(|_| SimWorld::new(cfg, robot_cfg, model.clone(), scene)).collect();
         let mut index = Vec::with_capacity(robots);
         for i in 0..robots {
             let w = i % n_worlds;
@@ -65,21 +62,14 @@ impl BatchSim {
                 Layout::Separate => [0.0, 0.0],
                 Layout::Shared => {
                     let side = ((robots / n_worlds) as f32).sqrt().ceil().max(1.0) as usize;
-                    [
-                        (slot / side) as f32 * SHARED_SPACING_M,
-                        (slot % side) as f32 * SHARED_SPACING_M,
-                    ]
+                    [(slot / side) as f32 * SHARED_SPACING_M, (slot % side) as f32 * SHARED_SPACING_M]
                 }
             };
             let pose = worlds[w].spawn_pose(offset);
             let r = worlds[w].add_robot(pose, params(i));
             index.push((w, r));
         }
-        Ok(Self {
-            worlds,
-            index,
-            pool,
-        })
+        Ok(Self { worlds, index, pool })
     }
 
     pub fn robots(&self) -> usize {
@@ -89,22 +79,12 @@ impl BatchSim {
     /// Runs `f` on every world in parallel (set targets, step, read state).
     pub fn for_each_world(&mut self, f: impl Fn(usize, &mut SimWorld) + Sync + Send) {
         let worlds = &mut self.worlds;
-        self.pool
-            .install(|| worlds.par_iter_mut().enumerate().for_each(|(i, w)| f(i, w)));
+        self.pool.install(|| worlds.par_iter_mut().enumerate().for_each(|(i, w)| f(i, w)));
     }
 
     /// Runs `f` on every world with its own slot of `data` (`data.len()` = number of worlds), in parallel.
-    pub fn for_each_world_with<T: Send>(
-        &mut self,
-        data: &mut [T],
-        f: impl Fn(&mut SimWorld, &mut T) + Sync + Send,
-    ) {
+    pub fn for_each_world_with<T: Send>(&mut self, data: &mut [T], f: impl Fn(&mut SimWorld, &mut T) + Sync + Send) {
         let worlds = &mut self.worlds;
-        self.pool.install(|| {
-            worlds
-                .par_iter_mut()
-                .zip(data.par_iter_mut())
-                .for_each(|(w, d)| f(w, d))
-        });
+        self.pool.install(|| worlds.par_iter_mut().zip(data.par_iter_mut()).for_each(|(w, d)| f(w, d)));
     }
 }

@@ -6,19 +6,11 @@ use crate::geom::Vec3;
 use crate::rng::Rng;
 
 /// Draws physical parameters around `nominal` (friction is replaced, the others offset or scaled).
-pub fn sample_params(
-    cfg: &RandomizationConfig,
-    nominal: &PhysicalParams,
-    rng: &mut Rng,
-) -> PhysicalParams {
+pub fn sample_params(cfg: &RandomizationConfig, nominal: &PhysicalParams, rng: &mut Rng) -> PhysicalParams {
     PhysicalParams {
         added_mass_kg: nominal.added_mass_kg + rng.in_range(cfg.added_mass_kg),
         com_offset_m: nominal.com_offset_m
-            + Vec3::new(
-                rng.in_range(cfg.com_offset_m),
-                rng.in_range(cfg.com_offset_m),
-                rng.in_range(cfg.com_offset_m),
-            ),
+            + Vec3::new(rng.in_range(cfg.com_offset_m), rng.in_range(cfg.com_offset_m), rng.in_range(cfg.com_offset_m)),
         inertia_scale: nominal.inertia_scale * rng.in_range(cfg.inertia_scale),
         friction: rng.in_range(cfg.friction),
         motor_strength: nominal.motor_strength * rng.in_range(cfg.motor_strength),
@@ -36,11 +28,7 @@ pub struct PushSchedule {
 
 impl PushSchedule {
     pub fn new(cfg: &RandomizationConfig, now_s: f64, rng: &mut Rng) -> Self {
-        let mut s = Self {
-            max_mps: cfg.push_max_mps,
-            mean_interval_s: cfg.push_interval_s,
-            next_s: now_s,
-        };
+        let mut s = Self { max_mps: cfg.push_max_mps, mean_interval_s: cfg.push_interval_s, next_s: now_s };
         s.next_s = now_s + s.interval(rng);
         s
     }
@@ -79,10 +67,7 @@ mod tests {
         for _ in 0..100 {
             let p = sample_params(&cfg, &nominal, &mut rng);
             assert!((0.0..=3.0).contains(&p.added_mass_kg) && (0.6..=2.0).contains(&p.friction));
-            assert!(
-                (0.8..=1.2).contains(&p.motor_strength)
-                    && p.com_offset_m.abs().max_element() <= 0.02
-            );
+            assert!((0.8..=1.2).contains(&p.motor_strength) && p.com_offset_m.abs().max_element() <= 0.02);
         }
         let mut s = PushSchedule::new(&cfg, 0.0, &mut rng);
         let mut n = 0;

@@ -1,19 +1,20 @@
 //! One robot in a rapier world: bodies, colliders and joints from a [`RobotModel`], PD actuation by
 //! rapier's force-based joint motors, and the joint and base state read back.
 //!
-//! PD actuation: each joint's motor is rapier's implicit spring-damper with `MotorModel::ForceBased`,
-//! stiffness kp and damping kd in N m/rad and N m s/rad, its impulse clipped to the URDF effort limit
-//! times the motor strength. Implicit means stable at any gain for dt 0.005 s, unlike an explicit
-//! torque, yet with the same torque law: tau = clip(kp (q* - q) - kd qdot).
+//! PD actuation, tau = clip(kp (q* - q) - kd qdot, +-effort), in one of two ways (robot config
+//! `pd.actuation`): explicit, the torque computed from the joint state before every physics step and
+//! applied to the joint's two bodies, as the robot's motor drivers do; or implicit, rapier's force-based
+//! joint motor (a spring-damper row in the solver, its impulse clipped to the effort limit).
 //!
 //! Joint coordinates: each joint's frames are built so that rapier's joint angle is zero in the standing
 //! pose, i.e. `q = q_default + angle`. This keeps angle read-back away from the +-pi wrap even for the
 //! rear thighs' 4.5 rad upper limit, and lets the multibody formulation start in the standing pose.
 
 use super::terrain::{ROBOT_GROUP, TERRAIN_GROUP};
-use crate::config::{JointModel as JointFormulation, RobotConfig};
+use crate::config::{Actuation, JointModel as JointFormulation, RobotConfig};
 use crate::geom::{Pose, Quat, Vec3, wrap_angle};
 use crate::robot::{RobotModel, Shape};
+use rapier3d::math::Matrix as Mat3;
 use rapier3d::prelude::*;
 use std::f32::consts::FRAC_PI_2;
 use std::sync::Arc;
@@ -97,6 +98,8 @@ pub struct SimRobot {
     default_q: [f32; NUM_JOINTS],
     kp: f32,
     kd: f32,
+    armature: f32,
+    actuation: Actuation,
     params: PhysicalParams,
     targets: [f32; NUM_JOINTS],
 }
@@ -105,28 +108,14 @@ fn collider_for(shape: Shape, replace_cylinder_with_capsule: bool) -> (ColliderB
     match shape {
         Shape::Box { half_extents: h } => (ColliderBuilder::cuboid(h.x, h.y, h.z), Quat::IDENTITY),
         Shape::Sphere { radius } => (ColliderBuilder::ball(radius), Quat::IDENTITY),
-        Shape::Capsule {
-            radius,
-            half_length,
-        } => (
-            ColliderBuilder::capsule_z(half_length, radius),
-            Quat::IDENTITY,
-        ),
-        Shape::Cylinder {
-            radius,
-            half_length,
-        } if replace_cylinder_with_capsule => (
-            ColliderBuilder::capsule_z(half_length, radius),
-            Quat::IDENTITY,
-        ),
+        Shape::Capsule { radius, half_length } => (ColliderBuilder::capsule_z(half_length, radius), Quat::IDENTITY),
+        Shape::Cylinder { radius, half_length } if replace_cylinder_with_capsule => {
+            (ColliderBuilder::capsule_z(half_length, radius), Quat::IDENTITY)
+        }
         // rapier cylinders run along local y; URDF cylinders along z.
-        Shape::Cylinder {
-            radius,
-            half_length,
-        } => (
-            ColliderBuilder::cylinder(half_length, radius),
-            Quat::from_rotation_x(FRAC_PI_2),
-        ),
+        Shape::Cylinder { radius, half_length } => {
+            (ColliderBuilder::cylinder(half_length, radius), Quat::from_rotation_x(FRAC_PI_2))
+        }
     }
 }
 
@@ -144,11 +133,7 @@ impl SimRobot {
         let mut default_q = [0.0; NUM_JOINTS];
         default_q.copy_from_slice(&cfg.default_joint_pos_rad[..NUM_JOINTS]);
         let poses = model.forward_kinematics(world_from_base, &default_q);
-        let robot_filter = if cfg.collision.self_collisions {
-            TERRAIN_GROUP | ROBOT_GROUP
-        } else {
-            TERRAIN_GROUP
-        };
+        let robot_filter = if cfg.collision.self_collisions { TERRAIN_GROUP | ROBOT_GROUP } else { TERRAIN_GROUP };
         let groups = InteractionGroups::new(ROBOT_GROUP, robot_filter, InteractionTestMode::And);
 
         let mut bodies = Vec::with_capacity(model.bodies.len());
@@ -158,17 +143,9 @@ impl SimRobot {
             let handle = world.insert_body(rb);
             let mut cs = Vec::with_capacity(b.colliders.len());
             for c in &b.colliders {
-                let (builder, fix) =
-                    collider_for(c.shape, cfg.collision.replace_cylinder_with_capsule);
-                let local = Pose::from_parts(
-                    c.body_from_shape.translation,
-                    c.body_from_shape.rotation * fix,
-                );
-                let builder = builder
-                    .position(local)
-                    .density(0.0)
-                    .friction(params.friction)
-                    .collision_groups(groups);
+                let (builder, fix) = collider_for(c.shape, cfg.collision.replace_cylinder_with_capsule);
+                let local = Pose::from_parts(c.body_from_shape.translation, c.body_from_shape.rotation * fix);
+                let builder = builder.position(local).density(0.0).friction(params.friction).collision_groups(groups);
                 cs.push((world.insert_collider(builder, Some(handle)), c.link.clone()));
             }
             bodies.push(handle);
@@ -180,9 +157,7 @@ impl SimRobot {
                 .iter()
                 .find(|(_, l)| l == link)
                 .map(|(h, _)| *h)
-                .unwrap_or_else(|| {
-                    unreachable!("robot::load checks that every foot link has a collider")
-                })
+                .unwrap_or_else(|| unreachable!("robot::load checks that every foot link has a collider"))
         });
 
         let kp = cfg.pd.kp_nm_per_rad;
@@ -197,50 +172,34 @@ impl SimRobot {
             let align = GenericJoint::complete_ang_frame(j.axis);
             // Frame 1 in the parent at the standing angle, frame 2 in the child: angle 0 = standing.
             let stand = Quat::from_axis_angle(j.axis, default_q[i]);
-            let frame1 = Pose::from_parts(
-                j.parent_from_joint.translation,
-                j.parent_from_joint.rotation * stand * align,
-            );
+            let frame1 =
+                Pose::from_parts(j.parent_from_joint.translation, j.parent_from_joint.rotation * stand * align);
             let frame2 = Pose::from_parts(Vec3::ZERO, align);
             let effort = j.effort_nm * cfg.pd.effort_scale * params.motor_strength;
             let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(frame1)
                 .local_frame2(frame2)
-                .contacts_enabled(false)
-                .motor_model(JointAxis::AngX, MotorModel::ForceBased)
-                .motor_position(
-                    JointAxis::AngX,
-                    0.0,
-                    kp * params.motor_strength,
-                    kd * params.motor_strength,
-                )
-                .motor_max_force(JointAxis::AngX, effort);
+                .contacts_enabled(false);
+            if cfg.pd.actuation == Actuation::Implicit {
+                let (kp, kd) = (kp * params.motor_strength, kd * params.motor_strength);
+                builder = builder
+                    .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+                    .motor_position(JointAxis::AngX, 0.0, kp, kd)
+                    .motor_max_force(JointAxis::AngX, effort);
+            }
             if j.lower_rad.is_finite() && j.upper_rad.is_finite() {
-                builder = builder.limits(
-                    JointAxis::AngX,
-                    [j.lower_rad - default_q[i], j.upper_rad - default_q[i]],
-                );
+                builder = builder.limits(JointAxis::AngX, [j.lower_rad - default_q[i], j.upper_rad - default_q[i]]);
             }
             let data = builder.build();
             let (parent, child) = (bodies[j.parent], bodies[j.child]);
             let handle = match formulation {
-                JointFormulation::Impulse => {
-                    JointHandle::Impulse(world.insert_impulse_joint(parent, child, data))
-                }
+                JointFormulation::Impulse => JointHandle::Impulse(world.insert_impulse_joint(parent, child, data)),
                 JointFormulation::Multibody => {
                     let h = world.multibody_joints.insert(parent, child, data, true);
-                    JointHandle::Multibody(
-                        h.unwrap_or_else(|| unreachable!("a tree has no multibody loops")),
-                    )
+                    JointHandle::Multibody(h.unwrap_or_else(|| unreachable!("a tree has no multibody loops")))
                 }
             };
-            slots[i] = Some((
-                handle,
-                JointFrames {
-                    parent_rot: frame1.rotation,
-                    child_rot: frame2.rotation,
-                },
-            ));
+            slots[i] = Some((handle, JointFrames { parent_rot: frame1.rotation, child_rot: frame2.rotation }));
         }
         for s in slots.into_iter().flatten() {
             joints.push(s.0);
@@ -256,10 +215,13 @@ impl SimRobot {
             default_q,
             kp,
             kd,
+            armature: cfg.pd.armature_kg_m2,
+            actuation: cfg.pd.actuation,
             params,
             targets: default_q,
         };
         robot.set_params(world, params);
+        robot.set_multibody_armature(world);
         robot
     }
 
@@ -306,7 +268,13 @@ impl SimRobot {
                 com += params.com_offset_m;
                 mass += params.added_mass_kg;
             }
-            let inertia = b.inertial.inertia * params.inertia_scale;
+            let mut inertia = b.inertial.inertia * params.inertia_scale;
+            // Impulse joints: the motor's reflected inertia rides on the child link, about the joint axis.
+            let impulse = matches!(self.joints.first(), Some(JointHandle::Impulse(_)));
+            if let Some(j) = self.model.joints.iter().find(|j| j.child == i).filter(|_| impulse) {
+                let a = j.axis;
+                inertia += Mat3::from_cols(a * a.x, a * a.y, a * a.z) * self.armature;
+            }
             let mp = MassProperties::with_inertia_matrix(com, mass, inertia);
             if let Some(rb) = world.bodies.get_mut(*h) {
                 rb.set_additional_mass_properties(mp, true);
@@ -318,11 +286,11 @@ impl SimRobot {
             }
         }
         for i in 0..NUM_JOINTS {
+            if self.actuation != Actuation::Implicit {
+                break;
+            }
             let effort = self.model.joints[i].effort_nm * params.motor_strength;
-            let (kp, kd) = (
-                self.kp * params.motor_strength,
-                self.kd * params.motor_strength,
-            );
+            let (kp, kd) = (self.kp * params.motor_strength, self.kd * params.motor_strength);
             let target = self.targets[i] - self.default_q[i];
             self.with_joint_data(world, i, |d| {
                 d.set_motor_position(JointAxis::AngX, target, kp, kd);
@@ -331,12 +299,22 @@ impl SimRobot {
         }
     }
 
-    fn with_joint_data(
-        &self,
-        world: &mut PhysicsWorld,
-        i: usize,
-        f: impl FnOnce(&mut GenericJoint),
-    ) {
+    /// Multibody joints: the armature on every joint degree of freedom.
+    fn set_multibody_armature(&self, world: &mut PhysicsWorld) {
+        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied() {
+            if let Some((mb, _)) = world.multibody_joints.get_mut(h) {
+                let offsets: Vec<usize> = mb.links().skip(1).map(|l| l.assembly_id()).collect();
+                let arm = mb.armature_mut();
+                for o in offsets {
+                    if o < arm.len() {
+                        arm[o] = self.armature;
+                    }
+                }
+            }
+        }
+    }
+
+    fn with_joint_data(&self, world: &mut PhysicsWorld, i: usize, f: impl FnOnce(&mut GenericJoint)) {
         match self.joints[i] {
             JointHandle::Impulse(h) => {
                 if let Some(j) = world.impulse_joints.get_mut(h, false) {
@@ -355,16 +333,16 @@ impl SimRobot {
 
     /// Sets the 12 joint position targets (rad, config order) the PD motors track.
     pub fn set_targets(&mut self, world: &mut PhysicsWorld, targets: &[f32; NUM_JOINTS]) {
-        let (kp, kd) = (
-            self.kp * self.params.motor_strength,
-            self.kd * self.params.motor_strength,
-        );
+        let (kp, kd) = (self.kp * self.params.motor_strength, self.kd * self.params.motor_strength);
         for i in 0..NUM_JOINTS {
             let t = targets[i];
             if t.to_bits() == self.targets[i].to_bits() {
                 continue;
             }
             self.targets[i] = t;
+            if self.actuation != Actuation::Implicit {
+                continue;
+            }
             let target = t - self.default_q[i];
             self.with_joint_data(world, i, |d| {
                 d.set_motor_position(JointAxis::AngX, target, kp, kd);
@@ -372,13 +350,38 @@ impl SimRobot {
         }
     }
 
+    /// Explicit actuation: computes the PD torques from the current joint state and applies them to the
+    /// joints' bodies for the coming step. Does nothing for implicit actuation.
+    pub fn apply_pd_torques(&self, world: &mut PhysicsWorld) {
+        if self.actuation != Actuation::Explicit {
+            return;
+        }
+        let mut torques = [Vec3::ZERO; 16];
+        let n = self.bodies.len().min(torques.len());
+        let s = self.params.motor_strength;
+        for (i, j) in self.model.joints.iter().enumerate() {
+            let (q, qd, axis_world) = self.impulse_or_multibody_state(world, i);
+            let tau = s * (self.kp * (self.targets[i] - self.default_q[i] - q) - self.kd * qd);
+            let lim = j.effort_nm * s;
+            let t = axis_world * tau.clamp(-lim, lim);
+            if j.child < n && j.parent < n {
+                torques[j.child] += t;
+                torques[j.parent] -= t;
+            }
+        }
+        for (h, t) in self.bodies.iter().zip(&torques[..n]) {
+            if let Some(rb) = world.bodies.get_mut(*h) {
+                rb.reset_torques(false);
+                rb.add_torque(*t, false);
+            }
+        }
+    }
+
     /// The PD torque law's torques for the current state (N m), clipped like the motors.
     pub fn pd_torques(&self, state: &RobotState) -> [f32; NUM_JOINTS] {
         let s = self.params.motor_strength;
         std::array::from_fn(|i| {
-            let tau = s
-                * (self.kp * (self.targets[i] - state.joint_pos_rad[i])
-                    - self.kd * state.joint_vel_radps[i]);
+            let tau = s * (self.kp * (self.targets[i] - state.joint_pos_rad[i]) - self.kd * state.joint_vel_radps[i]);
             let lim = self.model.joints[i].effort_nm * s;
             tau.clamp(-lim, lim)
         })
@@ -390,19 +393,7 @@ impl SimRobot {
         let mut joint_pos_rad = [0.0; NUM_JOINTS];
         let mut joint_vel_radps = [0.0; NUM_JOINTS];
         for i in 0..NUM_JOINTS {
-            let (q, qd) = match self.joints[i] {
-                JointHandle::Impulse(_) => self.impulse_joint_state(world, i),
-                JointHandle::Multibody(h) => match world.multibody_joints.get(h) {
-                    Some((mb, link)) => match mb.link(link) {
-                        Some(l) => (
-                            l.joint().coords()[3],
-                            mb.joint_velocity(l).get(0).copied().unwrap_or(0.0),
-                        ),
-                        None => (0.0, 0.0),
-                    },
-                    None => (0.0, 0.0),
-                },
-            };
+            let (q, qd, _) = self.impulse_or_multibody_state(world, i);
             joint_pos_rad[i] = self.default_q[i] + q;
             joint_vel_radps[i] = qd;
         }
@@ -415,13 +406,24 @@ impl SimRobot {
         }
     }
 
-    /// Angle and rate of impulse joint `i` from its two bodies.
-    fn impulse_joint_state(&self, world: &PhysicsWorld, i: usize) -> (f32, f32) {
+    /// Angle from standing, rate and world axis of joint `i`.
+    fn impulse_or_multibody_state(&self, world: &PhysicsWorld, i: usize) -> (f32, f32, Vec3) {
+        let (angle, rate, axis) = self.impulse_joint_state(world, i);
+        match self.joints[i] {
+            JointHandle::Impulse(_) => (angle, rate, axis),
+            JointHandle::Multibody(h) => {
+                match world.multibody_joints.get(h).and_then(|(mb, l)| Some((mb, mb.link(l)?))) {
+                    Some((mb, l)) => (l.joint().coords()[3], mb.joint_velocity(l).get(0).copied().unwrap_or(0.0), axis),
+                    None => (angle, rate, axis),
+                }
+            }
+        }
+    }
+
+    /// Angle, rate and world axis of joint `i` from its two bodies.
+    fn impulse_joint_state(&self, world: &PhysicsWorld, i: usize) -> (f32, f32, Vec3) {
         let j = &self.model.joints[i];
-        let (p, c) = (
-            &world.bodies[self.bodies[j.parent]],
-            &world.bodies[self.bodies[j.child]],
-        );
+        let (p, c) = (&world.bodies[self.bodies[j.parent]], &world.bodies[self.bodies[j.child]]);
         let f1 = *p.rotation() * self.frames[i].parent_rot;
         let f2 = *c.rotation() * self.frames[i].child_rot;
         let rel = f1.inverse() * f2;
@@ -429,7 +431,7 @@ impl SimRobot {
         let angle = wrap_angle(2.0 * rel.x.atan2(rel.w));
         let axis_world = f1 * Vec3::X;
         let rate = (c.angvel() - p.angvel()).dot(axis_world);
-        (angle, rate)
+        (angle, rate, axis_world)
     }
 
     /// Largest distance between the two anchors of any joint, m: how far the constraints are violated.
@@ -447,9 +449,7 @@ impl SimRobot {
 
     /// Puts the robot back at `world_from_base` in the standing pose, at rest, targets at default.
     pub fn reset(&mut self, world: &mut PhysicsWorld, world_from_base: Pose) {
-        let poses = self
-            .model
-            .forward_kinematics(world_from_base, &self.default_q);
+        let poses = self.model.forward_kinematics(world_from_base, &self.default_q);
         let default_q = self.default_q;
         self.set_targets(world, &default_q);
         for (h, pose) in self.bodies.iter().zip(&poses) {

@@ -21,6 +21,11 @@ pub struct RunStats {
     pub min_base_height_m: f32,
     pub max_tilt_deg: f32,
     pub final_tilt_deg: f32,
+    /// Over the second half of the run: base height range (max - min), m, and largest tilt, deg.
+    pub late_height_range_m: f32,
+    pub late_max_tilt_deg: f32,
+    #[serde(skip)]
+    late_height_min_max: (f32, f32),
     /// Share of samples each foot (FL, FR, RL, RR) touched the ground.
     pub foot_contact_share: [f32; NUM_FEET],
     /// Samples with a trunk, thigh or calf collider touching the terrain.
@@ -36,11 +41,8 @@ pub struct RunStats {
 
 /// Runs the pattern for `seconds` on every robot. With `record`, samples state at every pattern update.
 pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
-    let mut stats: Vec<Vec<RunStats>> = batch
-        .worlds
-        .iter()
-        .map(|w| vec![RunStats::default(); w.robots.len()])
-        .collect();
+    let mut stats: Vec<Vec<RunStats>> =
+        batch.worlds.iter().map(|w| vec![RunStats::default(); w.robots.len()]).collect();
     let steps = (seconds / batch.worlds.first().map_or(0.005, |w| w.dt_s())).round() as u64;
     batch.for_each_world_with(&mut stats, |w, st| {
         let pat = w.config().pattern.clone();
@@ -59,7 +61,7 @@ pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
                     let q = pattern::targets(&pat, w.robots[i].default_joint_pos(), t);
                     w.set_targets(i, &q);
                     if record {
-                        sample(w, i, &mut st[i]);
+                        sample(w, i, &mut st[i], k >= steps / 2);
                     }
                 }
             }
@@ -71,9 +73,8 @@ pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
                 s.final_xy_m = [p.x, p.y];
                 s.final_base_height_m = p.z;
                 s.final_tilt_deg = tilt(w.state(i).world_from_base.rotation).to_degrees();
-                s.distance_moved_m = (Vec3::new(p.x, p.y, 0.0)
-                    - Vec3::new(s.start_xy_m[0], s.start_xy_m[1], 0.0))
-                .length();
+                s.distance_moved_m =
+                    (Vec3::new(p.x, p.y, 0.0) - Vec3::new(s.start_xy_m[0], s.start_xy_m[1], 0.0)).length();
                 let n = s.samples.max(1) as f32;
                 s.mean_base_height_m /= n;
                 for c in &mut s.foot_contact_share {
@@ -83,22 +84,26 @@ pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
         }
     });
     // Robot order: the batch's index.
-    batch
-        .index
-        .iter()
-        .map(|&(w, r)| stats[w][r].clone())
-        .collect()
+    batch.index.iter().map(|&(w, r)| stats[w][r].clone()).collect()
 }
 
-fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats) {
+fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats, late: bool) {
     let st = w.state(i);
     let z = st.world_from_base.translation.z;
+    if late {
+        let (lo, hi) = if s.late_max_tilt_deg == 0.0 && s.late_height_min_max == (0.0, 0.0) {
+            (z, z)
+        } else {
+            s.late_height_min_max
+        };
+        s.late_height_min_max = (lo.min(z), hi.max(z));
+        s.late_height_range_m = s.late_height_min_max.1 - s.late_height_min_max.0;
+        s.late_max_tilt_deg = s.late_max_tilt_deg.max(tilt(st.world_from_base.rotation).to_degrees()).max(1e-6);
+    }
     s.samples += 1;
     s.mean_base_height_m += z;
     s.min_base_height_m = s.min_base_height_m.min(z);
-    s.max_tilt_deg = s
-        .max_tilt_deg
-        .max(tilt(st.world_from_base.rotation).to_degrees());
+    s.max_tilt_deg = s.max_tilt_deg.max(tilt(st.world_from_base.rotation).to_degrees());
     for (c, on) in s.foot_contact_share.iter_mut().zip(w.foot_contacts(i)) {
         *c += f32::from(u8::from(on));
     }
@@ -110,14 +115,8 @@ fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats) {
         let excess = (j.lower_rad - q).max(q - j.upper_rad).max(0.0);
         s.max_limit_excess_rad = s.max_limit_excess_rad.max(excess);
     }
-    s.max_joint_separation_m = s
-        .max_joint_separation_m
-        .max(w.robots[i].max_joint_separation_m(&w.physics));
+    s.max_joint_separation_m = s.max_joint_separation_m.max(w.robots[i].max_joint_separation_m(&w.physics));
     let finite = st.world_from_base.translation.is_finite()
-        && st
-            .joint_pos_rad
-            .iter()
-            .chain(&st.joint_vel_radps)
-            .all(|x| x.is_finite());
+        && st.joint_pos_rad.iter().chain(&st.joint_vel_radps).all(|x| x.is_finite());
     s.all_finite &= finite;
 }

@@ -24,34 +24,20 @@ impl HeightMap {
     /// The binary obstacle map: 1 where the terrain rises more than `threshold_m` above the ground under
     /// the base, else 0. Same layout as the heights.
     pub fn obstacle_map(&self, threshold_m: f32) -> Vec<u8> {
-        self.heights_m
-            .iter()
-            .map(|h| u8::from(h - self.ground_under_base_m > threshold_m))
-            .collect()
+        self.heights_m.iter().map(|h| u8::from(h - self.ground_under_base_m > threshold_m)).collect()
     }
 }
 
 /// Sample points of `grid` in the gravity-aligned frame of `world_from_base` (x slow, y fast), world frame.
-pub fn grid_points<'a>(
-    grid: &'a GridConfig,
-    world_from_base: &Pose,
-) -> impl Iterator<Item = Vec3> + 'a {
+pub fn grid_points<'a>(grid: &'a GridConfig, world_from_base: &Pose) -> impl Iterator<Item = Vec3> + 'a {
     let heading = Quat::from_rotation_z(yaw(world_from_base.rotation));
     let origin = world_from_base.translation;
     let lerp = |[a, b]: [f32; 2], n: usize, i: usize| {
-        if n <= 1 {
-            0.5 * (a + b)
-        } else {
-            a + (b - a) * i as f32 / (n - 1) as f32
-        }
+        if n <= 1 { 0.5 * (a + b) } else { a + (b - a) * i as f32 / (n - 1) as f32 }
     };
     (0..grid.nx).flat_map(move |ix| {
         (0..grid.ny).map(move |iy| {
-            let local = Vec3::new(
-                lerp(grid.x_range_m, grid.nx, ix),
-                lerp(grid.y_range_m, grid.ny, iy),
-                0.0,
-            );
+            let local = Vec3::new(lerp(grid.x_range_m, grid.nx, ix), lerp(grid.y_range_m, grid.ny, iy), 0.0);
             let p = origin + heading * local;
             Vec3::new(p.x, p.y, 0.0)
         })
@@ -73,20 +59,12 @@ pub fn heightmap(world: &PhysicsWorld, grid: &GridConfig, world_from_base: &Pose
     };
     let heights_m: Vec<f32> = grid_points(grid, world_from_base).map(cast).collect();
     let b = world_from_base.translation;
-    HeightMap {
-        nx: grid.nx,
-        ny: grid.ny,
-        heights_m,
-        ground_under_base_m: cast(Vec3::new(b.x, b.y, 0.0)),
-    }
+    HeightMap { nx: grid.nx, ny: grid.ny, heights_m, ground_under_base_m: cast(Vec3::new(b.x, b.y, 0.0)) }
 }
 
 /// Whether `collider` is touching any other collider (an active contact).
 pub fn in_contact(world: &PhysicsWorld, collider: ColliderHandle) -> bool {
-    world
-        .narrow_phase
-        .contact_pairs_with(collider)
-        .any(|p| p.has_any_active_contact())
+    world.narrow_phase.contact_pairs_with(collider).any(|p| p.has_any_active_contact())
 }
 
 /// The magnitude of the contact force on `collider` during the last step, N.

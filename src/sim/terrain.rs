@@ -32,14 +32,11 @@ impl Terrain {
 }
 
 fn terrain_collider(shape: ColliderBuilder, pose: Pose, friction: f32) -> ColliderBuilder {
-    shape
-        .position(pose)
-        .friction(friction)
-        .collision_groups(InteractionGroups::new(
-            TERRAIN_GROUP,
-            ROBOT_GROUP,
-            InteractionTestMode::And,
-        ))
+    shape.position(pose).friction(friction).collision_groups(InteractionGroups::new(
+        TERRAIN_GROUP,
+        ROBOT_GROUP,
+        InteractionTestMode::And,
+    ))
 }
 
 /// Adds the scene's terrain to `world` as colliders on one fixed body.
@@ -57,59 +54,32 @@ pub fn build(world: &mut PhysicsWorld, scene: &SceneConfig) -> Terrain {
 
     for o in &scene.obstacles {
         let handles = match *o {
-            ObstacleConfig::Box {
-                position_m: [x, y],
-                size_m: [dx, dy, dz],
-                yaw_rad,
-            } => {
-                let pose =
-                    Pose::from_parts(Vec3::new(x, y, dz * 0.5), Quat::from_rotation_z(yaw_rad));
+            ObstacleConfig::Box { position_m: [x, y], size_m: [dx, dy, dz], yaw_rad } => {
+                let pose = Pose::from_parts(Vec3::new(x, y, dz * 0.5), Quat::from_rotation_z(yaw_rad));
                 vec![world.insert_collider(
-                    terrain_collider(
-                        ColliderBuilder::cuboid(dx * 0.5, dy * 0.5, dz * 0.5),
-                        pose,
-                        mu,
-                    ),
+                    terrain_collider(ColliderBuilder::cuboid(dx * 0.5, dy * 0.5, dz * 0.5), pose, mu),
                     Some(body),
                 )]
             }
-            ObstacleConfig::Cylinder {
-                position_m: [x, y],
-                radius_m,
-                height_m,
-            } => {
+            ObstacleConfig::Cylinder { position_m: [x, y], radius_m, height_m } => {
                 // rapier cylinders stand along their local y: turn them upright.
-                let pose = Pose::from_parts(
-                    Vec3::new(x, y, height_m * 0.5),
-                    Quat::from_rotation_x(FRAC_PI_2),
-                );
+                let pose = Pose::from_parts(Vec3::new(x, y, height_m * 0.5), Quat::from_rotation_x(FRAC_PI_2));
                 vec![world.insert_collider(
-                    terrain_collider(
-                        ColliderBuilder::cylinder(height_m * 0.5, radius_m),
-                        pose,
-                        mu,
-                    ),
+                    terrain_collider(ColliderBuilder::cylinder(height_m * 0.5, radius_m), pose, mu),
                     Some(body),
                 )]
             }
-            ObstacleConfig::Tire {
-                position_m: [x, y],
-                outer_radius_m,
-                width_m,
-                height_m,
-            } => {
+            ObstacleConfig::Tire { position_m: [x, y], outer_radius_m, width_m, height_m } => {
                 let ring_r = outer_radius_m - width_m * 0.5;
                 // Segments slightly longer than their share of the ring so the ring is closed.
                 let seg_half_len = std::f32::consts::PI * ring_r / TIRE_SEGMENTS as f32 * 1.08;
                 (0..TIRE_SEGMENTS)
                     .map(|k| {
                         let a = k as f32 / TIRE_SEGMENTS as f32 * std::f32::consts::TAU;
-                        let c =
-                            Vec3::new(x + ring_r * a.cos(), y + ring_r * a.sin(), height_m * 0.5);
+                        let c = Vec3::new(x + ring_r * a.cos(), y + ring_r * a.sin(), height_m * 0.5);
                         // Segment long axis (local y) tangent to the ring.
                         let pose = Pose::from_parts(c, Quat::from_rotation_z(a));
-                        let shape =
-                            ColliderBuilder::cuboid(width_m * 0.5, seg_half_len, height_m * 0.5);
+                        let shape = ColliderBuilder::cuboid(width_m * 0.5, seg_half_len, height_m * 0.5);
                         world.insert_collider(terrain_collider(shape, pose, mu), Some(body))
                     })
                     .collect()
@@ -121,20 +91,11 @@ pub fn build(world: &mut PhysicsWorld, scene: &SceneConfig) -> Terrain {
     if let Some(h) = &scene.heightfield {
         let mut rng = Rng::seed(h.seed);
         let n = h.samples;
-        let heights: Vec<f32> = (0..n * n)
-            .map(|_| rng.uniform(0.0, h.amplitude_m))
-            .collect();
+        let heights: Vec<f32> = (0..n * n).map(|_| rng.uniform(0.0, h.amplitude_m)).collect();
         // parry heightfields span x and z with heights along y; turn y to our z.
-        let shape = ColliderBuilder::heightfield(
-            Array2::new(n, n, heights),
-            Vec3::new(h.size_m, 1.0, h.size_m),
-        );
-        let pose = Pose::from_parts(
-            Vec3::new(h.center_m[0], h.center_m[1], 0.0),
-            Quat::from_rotation_x(FRAC_PI_2),
-        );
-        terrain.heightfield =
-            Some(world.insert_collider(terrain_collider(shape, pose, mu), Some(body)));
+        let shape = ColliderBuilder::heightfield(Array2::new(n, n, heights), Vec3::new(h.size_m, 1.0, h.size_m));
+        let pose = Pose::from_parts(Vec3::new(h.center_m[0], h.center_m[1], 0.0), Quat::from_rotation_x(FRAC_PI_2));
+        terrain.heightfield = Some(world.insert_collider(terrain_collider(shape, pose, mu), Some(body)));
     }
     terrain
 }

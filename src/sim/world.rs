@@ -22,28 +22,20 @@ pub struct SimWorld {
 
 impl SimWorld {
     /// A world with `scene`'s terrain and no robot yet.
-    pub fn new(
-        cfg: &SimConfig,
-        robot_cfg: &RobotConfig,
-        model: Arc<RobotModel>,
-        scene: &SceneConfig,
-    ) -> Self {
+    pub fn new(cfg: &SimConfig, robot_cfg: &RobotConfig, model: Arc<RobotModel>, scene: &SceneConfig) -> Self {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vec3::new(0.0, 0.0, -cfg.gravity_mps2);
         let p = &mut physics.integration_parameters;
         p.dt = cfg.dt_s;
         p.num_solver_iterations = cfg.solver_iterations;
         p.num_internal_pgs_iterations = cfg.internal_pgs_iterations;
+        p.num_internal_stabilization_iterations = cfg.stabilization_iterations;
+        p.warmstart_joints = cfg.warmstart_joints;
+        p.max_ccd_substeps = usize::from(cfg.ccd);
         let terrain = terrain::build(&mut physics, scene);
-        Self {
-            physics,
-            terrain,
-            robots: Vec::new(),
-            cfg: cfg.clone(),
-            robot_cfg: robot_cfg.clone(),
-            model,
-            steps: 0,
-        }
+        // One step of the terrain alone puts it in the broad phase, so scene queries see it at once.
+        physics.step();
+        Self { physics, terrain, robots: Vec::new(), cfg: cfg.clone(), robot_cfg: robot_cfg.clone(), model, steps: 0 }
     }
 
     /// Adds a robot standing at `world_from_base`; returns its index.
@@ -64,8 +56,8 @@ impl SimWorld {
             }
         }
         self.robots.push(r);
-        // Scene queries (the heightmap) see colliders only once the broad phase knows them.
-        //self.physics.detect_collisions(&(), &());
+        // Note: do not call `detect_collisions` here: run before the first step it consumes the "new
+        // body" changes and the physics pipeline never simulates the robot (rapier 0.36).
         self.robots.len() - 1
     }
 
@@ -73,17 +65,16 @@ impl SimWorld {
     pub fn spawn_pose(&self, offset_xy: [f32; 2]) -> Pose {
         let s = &self.robot_cfg.spawn;
         Pose::from_parts(
-            Vec3::new(
-                s.base_xy_m[0] + offset_xy[0],
-                s.base_xy_m[1] + offset_xy[1],
-                s.base_height_m,
-            ),
+            Vec3::new(s.base_xy_m[0] + offset_xy[0], s.base_xy_m[1] + offset_xy[1], s.base_height_m),
             Quat::from_rotation_z(s.base_yaw_rad),
         )
     }
 
     /// Advances the physics by one dt.
     pub fn step(&mut self) {
+        for r in &self.robots {
+            r.apply_pd_torques(&mut self.physics);
+        }
         self.physics.step();
         self.steps += 1;
     }
@@ -124,8 +115,7 @@ impl SimWorld {
 
     /// The binary obstacle map on the config's `obstacle_map` grid.
     pub fn obstacle_map(&self, robot: usize) -> Vec<u8> {
-        self.heightmap(robot, Some(&self.cfg.obstacle_map))
-            .obstacle_map(self.cfg.obstacle_threshold_m)
+        self.heightmap(robot, Some(&self.cfg.obstacle_map)).obstacle_map(self.cfg.obstacle_threshold_m)
     }
 
     /// Which feet (FL, FR, RL, RR) touch anything.
@@ -144,10 +134,16 @@ impl SimWorld {
     pub fn body_collisions(&self, robot: usize) -> usize {
         let r = &self.robots[robot];
         let feet = r.foot_colliders();
-        r.colliders()
-            .filter(|(h, _)| !feet.contains(h))
-            .filter(|(h, _)| sensing::in_contact(&self.physics, *h))
-            .count()
+        r.colliders().filter(|(h, _)| !feet.contains(h)).filter(|(h, _)| sensing::in_contact(&self.physics, *h)).count()
+    }
+
+    /// Pins a robot's base in place (or frees it): for actuator tests with the legs in the air.
+    pub fn fix_base(&mut self, robot: usize, fixed: bool) {
+        let h = self.robots[robot].base();
+        if let Some(rb) = self.physics.bodies.get_mut(h) {
+            let t = if fixed { RigidBodyType::Fixed } else { RigidBodyType::Dynamic };
+            rb.set_body_type(t, true);
+        }
     }
 
     /// Pushes a robot: adds `dv_world` (m/s) to its base velocity.
@@ -165,26 +161,31 @@ impl SimWorld {
         self.robots[robot].set_params(&mut self.physics, params);
     }
 
-    pub fn quarantine_dbg(&self) -> String {
-        format!("{:?}", self.physics.quarantine().bodies().len())
-    }
-    /// Total mechanical energy of a robot: kinetic + gravitational potential, J.
+    /// Total mechanical energy of a robot: kinetic + gravitational potential, J, from the robot model's
+    /// masses and inertias (with the robot's randomised parameters), not from rapier's lazily updated copy.
     pub fn mechanical_energy_j(&self, robot: usize) -> f32 {
         let g = self.cfg.gravity_mps2;
-        self.robots[robot]
-            .body_handles()
+        let r = &self.robots[robot];
+        let p = r.params();
+        r.model()
+            .bodies
             .iter()
-            .map(|h| {
+            .zip(r.body_handles())
+            .enumerate()
+            .map(|(i, (b, h))| {
                 let rb = &self.physics.bodies[*h];
-                let m = rb.mass();
+                let (mut m, mut com) = (b.inertial.mass_kg, b.inertial.com_in_body);
+                if i == 0 {
+                    m += p.added_mass_kg;
+                    com += p.com_offset_m;
+                }
+                let inertia = b.inertial.inertia * p.inertia_scale;
+                let pose = rb.position();
+                let w_body = pose.rotation.inverse() * rb.angvel();
+                let com_world = pose.transform_point(com);
+                // rapier's linvel is the velocity of the body's centre of mass, the same point.
                 let v = rb.linvel();
-                let w = rb.angvel();
-                let com = rb.center_of_mass();
-                let mp = rb.mass_properties().local_mprops;
-                let rot = *rb.rotation() * mp.principal_inertia_local_frame;
-                let w_local = rot.inverse() * w;
-                let rot_ke = 0.5 * (mp.principal_inertia() * w_local * w_local).element_sum();
-                0.5 * m * v.length_squared() + rot_ke + m * g * com.z
+                0.5 * m * v.length_squared() + 0.5 * w_body.dot(inertia * w_body) + m * g * com_world.z
             })
             .sum()
     }

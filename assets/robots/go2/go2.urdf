@@ -67,8 +67,8 @@
       <inertia ixx="0.000582236" ixy="0" ixz="0" iyy="0.000582236" iyz="0" izz="1.3013e-05"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.013" length="0.14"/></geometry>
+      <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.12"/></geometry>
     </collision>
   </link>
   <joint name="FL_foot_joint" type="fixed">
@@ -137,8 +137,8 @@
       <inertia ixx="0.000582236" ixy="0" ixz="0" iyy="0.000582236" iyz="0" izz="1.3013e-05"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.013" length="0.14"/></geometry>
+      <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.12"/></geometry>
     </collision>
   </link>
   <joint name="FR_foot_joint" type="fixed">
@@ -207,8 +207,8 @@
       <inertia ixx="0.000582236" ixy="0" ixz="0" iyy="0.000582236" iyz="0" izz="1.3013e-05"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.013" length="0.14"/></geometry>
+      <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.12"/></geometry>
     </collision>
   </link>
   <joint name="RL_foot_joint" type="fixed">
@@ -277,8 +277,8 @@
       <inertia ixx="0.000582236" ixy="0" ixz="0" iyy="0.000582236" iyz="0" izz="1.3013e-05"/>
     </inertial>
     <collision>
-      <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.013" length="0.14"/></geometry>
+      <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.12"/></geometry>
     </collision>
   </link>
   <joint name="RR_foot_joint" type="fixed">

@@ -1,0 +1,80 @@
+//! The `lure` binary: commands run, print what they promise, and fail clearly.
+
+use super::util::repo;
+use std::process::{Command, Output};
+
+fn lure(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lure")).args(args).current_dir(repo()).output().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn sim_prints_a_summary_and_json() {
+    let o = lure(&["sim", "--seconds", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for word in ["base z", "moved", "contacts", "wall"] {
+        assert!(out.contains(word), "{out}");
+    }
+    let o = lure(&["sim", "--seconds", "2", "--scene", "obstacles", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["scene"], "obstacles");
+    let z = v["stats"]["final_base_height_m"].as_f64().unwrap();
+    assert!(z > 0.15 && z < 0.35, "{z}");
+}
+
+#[test]
+fn bench_sim_json_has_the_contract_keys() {
+    let o = lure(&["bench", "sim", "--robots", "2", "--seconds", "0.5", "--threads", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["robot_steps_per_sec", "realtime_factor", "robots", "threads", "dt_s"] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    assert_eq!(v["robots"], 2);
+    assert!(v["robot_steps_per_sec"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn config_show_resolves_overrides() {
+    let o = lure(&["config", "show", "robot", "--set", "pd.kp_nm_per_rad=30"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("kp_nm_per_rad = 30"), "{}", stdout(&o));
+    let o = lure(&["config", "show"]);
+    assert!(o.status.success());
+    for name in ["# robot", "# sim", "# scene"] {
+        assert!(stdout(&o).contains(name));
+    }
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("robot.toml");
+    std::fs::write(&bad, "[pd]\nkp = 20\n").unwrap();
+    let o = lure(&["sim", "--seconds", "1", "--robot", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("robot.toml") && err.contains("pd.kp"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for args in [
+        vec!["sim", "--scene", "moon"],
+        vec!["sim", "--set", "sim.dt_s=fast"],
+        vec!["sim", "--set", "nonsense"],
+        vec!["config", "show", "weather"],
+        vec!["sim", "--seconds", "-1"],
+        vec!["bench", "sim", "--robots", "0"],
+    ] {
+        let o = lure(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).starts_with("error:") && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+}

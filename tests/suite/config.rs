@@ -1,0 +1,71 @@
+//! Every file in configs/ parses and round-trips; broken configs are errors naming file and key.
+
+use super::util::repo;
+use lure::config::{self, ConfigFile, RobotConfig, SceneConfig, SimConfig};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::path::Path;
+
+fn round_trip<T: ConfigFile + PartialEq + std::fmt::Debug + Serialize + DeserializeOwned>(path: &Path) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let a: T = config::parse_str(&text, &path.display().to_string(), &[]).unwrap();
+    let rendered = config::to_toml(&a).unwrap();
+    let b: T = config::parse_str(&rendered, "rendered", &[]).unwrap();
+    assert_eq!(a, b, "{} does not round-trip", path.display());
+}
+
+#[test]
+fn every_config_file_parses_and_round_trips() {
+    let mut seen = 0;
+    let mut stack = vec![repo().join("configs")];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+                continue;
+            }
+            let rel = path.strip_prefix(repo()).unwrap().to_string_lossy().replace('\\', "/");
+            match rel.as_str() {
+                "configs/robot.toml" => round_trip::<RobotConfig>(&path),
+                "configs/sim.toml" => round_trip::<SimConfig>(&path),
+                r if r.starts_with("configs/scenes/") => round_trip::<SceneConfig>(&path),
+                other => panic!("{other}: no config type known for this file; add it to this test"),
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen >= 4, "{seen} config files");
+}
+
+#[test]
+fn defaults_equal_the_shipped_files() {
+    // The struct defaults document the same values the files hold.
+    let robot: RobotConfig = config::parse_str(RobotConfig::EMBEDDED, "robot", &[]).unwrap();
+    assert_eq!(robot, RobotConfig::default());
+    let sim: SimConfig = config::parse_str(SimConfig::EMBEDDED, "sim", &[]).unwrap();
+    assert_eq!(sim, SimConfig::default());
+}
+
+#[test]
+fn broken_configs_name_file_key_and_expectation() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sim.toml");
+    for (text, key) in [
+        ("solver_iterations = \"many\"\n", "solver_iterations"),
+        ("[heightmap]\nnx = 3\nresolution = 0.1\n", "resolution"),
+        ("[pattern]\nfreq_hz = [1]\n", "pattern.freq_hz"),
+        ("dt_s = -1.0\n", "dt_s"),
+    ] {
+        std::fs::write(&path, text).unwrap();
+        let err = config::load::<SimConfig>(Some(&path), &[]).unwrap_err().to_string();
+        assert!(err.contains("sim.toml") && err.contains(key), "{text:?}: {err}");
+    }
+    std::fs::write(&path, "dt_s = = 1\n").unwrap();
+    let err = config::load::<SimConfig>(Some(&path), &[]).unwrap_err().to_string();
+    assert!(err.contains("sim.toml") && err.contains("TOML"), "{err}");
+    let err = config::load::<SimConfig>(None, &["heightmap.nx=oops".into()]).unwrap_err().to_string();
+    assert!(err.contains("heightmap.nx"), "{err}");
+    let err = config::load::<SceneConfig>(None, &["obstacles=[{kind=\"pyramid\"}]".into()]).unwrap_err().to_string();
+    assert!(err.contains("obstacles") && err.contains("pyramid"), "{err}");
+}

@@ -1,0 +1,6 @@
+mod cli;
+mod config;
+mod physics;
+mod robot;
+mod sensing;
+mod util;

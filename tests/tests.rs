@@ -1,0 +1,3 @@
+//! Integration tests, one binary: see `suite/` for the modules.
+
+mod suite;
