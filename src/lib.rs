@@ -3,6 +3,9 @@
 //! The crate is one binary, `lure`, over this library. The modules follow the pipeline's stages; see
 //! the README for the commands and `configs/` for every tunable.
 
+// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod cli;
 pub mod config;
 pub mod geom;

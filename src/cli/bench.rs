@@ -29,8 +29,9 @@ pub struct SimArgs {
     /// Worker threads [default: all cores].
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Robots per world: one each (separate) or one world per thread (shared).
-    #[arg(long, value_enum, default_value_t = Layout::Separate)]
+    /// Robots per world: one world per thread holding its share (shared, the faster: joint constraints of
+    /// 16+ robots are solved 4 at a time with SIMD) or one world per robot (separate).
+    #[arg(long, value_enum, default_value_t = Layout::Shared)]
     pub layout: Layout,
     /// Joint formulation [default: the sim config's].
     #[arg(long, value_enum)]

@@ -96,10 +96,10 @@ impl ConfigFile for SceneConfig {
                 return Err((format!("obstacles[{i}]"), "dimensions must be positive (tire: width < radius)".into()));
             }
         }
-        if let Some(h) = &self.heightfield {
-            if h.samples < 2 || !(h.size_m > 0.0) {
-                return Err(("heightfield".into(), "expected samples >= 2 and a positive size_m".into()));
-            }
+        if let Some(h) = &self.heightfield
+            && (h.samples < 2 || !(h.size_m > 0.0))
+        {
+            return Err(("heightfield".into(), "expected samples >= 2 and a positive size_m".into()));
         }
         Ok(())
     }

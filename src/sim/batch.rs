@@ -2,8 +2,10 @@
 //!
 //! Two layouts: `separate` (one rapier world per robot) and `shared` (the robots split into one world
 //! per thread, so with one thread all robots share one world). Robots never collide with each other
-//! (collision groups), so both simulate the same thing; `lure bench sim --layout` measures which is faster.
-//! Worlds are independent, so results do not depend on the thread count or scheduling.
+//! (collision groups), so both simulate the same thing; `lure bench sim --layout` measures which is faster:
+//! shared, because rapier solves the thigh and calf joints of 16 or more robots in one world four at a
+//! time with SIMD (README, "Simulator"). Worlds are independent, so with `separate` results do not depend
+//! on the thread count; with `shared` they depend on which robots share a world, i.e. on the thread count.
 
 use super::robot::PhysicalParams;
 use super::world::SimWorld;

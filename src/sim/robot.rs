@@ -301,14 +301,14 @@ impl SimRobot {
 
     /// Multibody joints: the armature on every joint degree of freedom.
     fn set_multibody_armature(&self, world: &mut PhysicsWorld) {
-        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied() {
-            if let Some((mb, _)) = world.multibody_joints.get_mut(h) {
-                let offsets: Vec<usize> = mb.links().skip(1).map(|l| l.assembly_id()).collect();
-                let arm = mb.armature_mut();
-                for o in offsets {
-                    if o < arm.len() {
-                        arm[o] = self.armature;
-                    }
+        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied()
+            && let Some((mb, _)) = world.multibody_joints.get_mut(h)
+        {
+            let offsets: Vec<usize> = mb.links().skip(1).map(|l| l.assembly_id()).collect();
+            let arm = mb.armature_mut();
+            for o in offsets {
+                if o < arm.len() {
+                    arm[o] = self.armature;
                 }
             }
         }
@@ -322,10 +322,10 @@ impl SimRobot {
                 }
             }
             JointHandle::Multibody(h) => {
-                if let Some((mb, link)) = world.multibody_joints.get_mut(h) {
-                    if let Some(l) = mb.link_mut(link) {
-                        f(&mut l.joint.data);
-                    }
+                if let Some((mb, link)) = world.multibody_joints.get_mut(h)
+                    && let Some(l) = mb.link_mut(link)
+                {
+                    f(&mut l.joint.data);
                 }
             }
         }
@@ -461,17 +461,17 @@ impl SimRobot {
         }
         // Multibody joints keep their own coordinates: zero them (zero = standing) and the velocities,
         // then rebuild the link poses from the root body's new pose.
-        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied() {
-            if let Some((mb, _)) = world.multibody_joints.get_mut(h) {
-                let mut disp = vec![0.0; mb.ndofs()];
-                for l in mb.links().skip(1) {
-                    disp[l.assembly_id()] = -l.joint().coords()[3];
-                }
-                mb.apply_displacements(&disp);
-                mb.generalized_velocity_mut().fill(0.0);
-                mb.forward_kinematics(&world.bodies, true);
-                mb.update_rigid_bodies(&mut world.bodies, false);
+        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied()
+            && let Some((mb, _)) = world.multibody_joints.get_mut(h)
+        {
+            let mut disp = vec![0.0; mb.ndofs()];
+            for l in mb.links().skip(1) {
+                disp[l.assembly_id()] = -l.joint().coords()[3];
             }
+            mb.apply_displacements(&disp);
+            mb.generalized_velocity_mut().fill(0.0);
+            mb.forward_kinematics(&world.bodies, true);
+            mb.update_rigid_bodies(&mut world.bodies, false);
         }
     }
 

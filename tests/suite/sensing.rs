@@ -34,7 +34,7 @@ fn heightmap_and_obstacle_map_over_a_box() {
     // The navigation grid (21 x 21 over 4 x 4 m) sees the box too.
     let om = w.obstacle_map(0);
     assert_eq!(om.len(), 21 * 21);
-    assert!(om.iter().any(|&c| c == 1));
+    assert!(om.contains(&1));
 }
 
 /// The grid turns with the robot's heading: facing +y, "ahead" is world +y.
