@@ -9,6 +9,9 @@
 pub mod cli;
 pub mod config;
 pub mod geom;
+pub mod interaction;
+pub mod log;
 pub mod rng;
 pub mod robot;
+pub mod scene;
 pub mod sim;

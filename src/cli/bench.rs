@@ -14,6 +14,22 @@ use std::time::Instant;
 pub enum Bench {
     /// Simulator throughput: robot-steps per second for N robots on T threads.
     Sim(SimArgs),
+    /// Log throughput: write a stand-in session (120 Hz keypoints, 10 Hz state), then read and
+    /// reconstruct it.
+    Log(LogArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct LogArgs {
+    /// Length of the session in minutes.
+    #[arg(long, default_value_t = 60.0)]
+    pub minutes: f64,
+    /// Keep the log here [default: a temporary file, removed afterwards].
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<std::path::PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -50,7 +66,52 @@ pub struct SimArgs {
 pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
     match b {
         Bench::Sim(a) => sim(a),
+        Bench::Log(a) => log(a),
     }
+}
+
+fn log(a: LogArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(a.minutes > 0.0 && a.minutes.is_finite(), "--minutes must be a positive number");
+    let seconds = (a.minutes * 60.0).round().max(1.0) as u64;
+    let keep = a.out.is_some();
+    let path =
+        a.out.clone().unwrap_or_else(|| std::env::temp_dir().join(format!("lure-bench-{}.mcap", std::process::id())));
+    let t0 = Instant::now();
+    let messages = crate::log::demo::write(&path, seconds, "bench")?;
+    let write_s = t0.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+    let t1 = Instant::now();
+    let session = crate::log::read_session(&path)?;
+    let read_s = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let scene = crate::scene::reconstruct(&session);
+    let reconstruct_s = t2.elapsed().as_secs_f64();
+    if !keep {
+        let _ = std::fs::remove_file(&path);
+    }
+    let out = json!({
+        "session_s": seconds, "messages": messages, "bytes": bytes,
+        "write_s": write_s, "write_realtime_factor": seconds as f64 / write_s,
+        "read_s": read_s, "reconstruct_s": reconstruct_s, "read_and_reconstruct_s": read_s + reconstruct_s,
+        "episodes": scene.episodes.len(),
+        "human_hz": crate::log::demo::HUMAN_HZ, "state_hz": crate::log::demo::STATE_HZ,
+    });
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{} s session, {} messages, {:.1} MB: written in {:.2} s ({:.0}x real time); read {:.3} s + reconstructed {:.3} s ({} episodes)",
+            seconds,
+            messages,
+            bytes as f64 / 1e6,
+            write_s,
+            seconds as f64 / write_s,
+            read_s,
+            reconstruct_s,
+            scene.episodes.len()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
@@ -78,7 +139,7 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         |_| nominal,
     )?;
     let t0 = Instant::now();
-    let stats = scripted::run(&mut batch, a.seconds, a.check);
+    let stats = scripted::run(&mut batch, a.seconds, a.check, None);
     let wall_s = t0.elapsed().as_secs_f64();
     let steps_per_robot = (a.seconds / setup.sim_cfg.dt_s).round() as f64;
     let robot_steps_per_sec = steps_per_robot * a.robots as f64 / wall_s;

@@ -4,6 +4,7 @@
 mod bench;
 mod common;
 mod config;
+mod inspect;
 mod sim;
 
 pub use common::{Setup, SetupArgs};
@@ -26,6 +27,8 @@ pub enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(bench::Bench),
+    /// What is in a log or a directory of logs: topics, rates, gaps, time and episodes per scenario.
+    Inspect(inspect::Args),
     /// Show resolved configs.
     #[command(subcommand)]
     Config(config::ConfigCmd),
@@ -42,5 +45,6 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(a) => sim::run(a),
         Command::Bench(b) => bench::run(b),
         Command::Config(c) => config::run(c),
+        Command::Inspect(a) => inspect::run(a),
     }
 }

@@ -3,9 +3,15 @@
 //! hold together.
 
 use super::SetupArgs;
-use crate::sim::{BatchSim, Layout, PhysicalParams, scripted};
+use crate::log::{
+    LogError, LogWriter, ObstacleMsg, ObstaclesMsg, RobotStateMsg, SCHEMA_VERSION, SessionInfo, SessionSource,
+    WriterOptions,
+};
+use crate::sim::{BatchSim, Layout, PhysicalParams, SimWorld, scripted};
 use serde_json::json;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Mutex;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -18,6 +24,73 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Record the run as a lure log (MCAP): robot state and /tf at 50 Hz, the obstacles, /scene.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<PathBuf>,
+}
+
+/// Logs a simulated run: what `lure sim --out` writes.
+struct Recorder {
+    writer: Mutex<Option<LogWriter>>,
+    error: Mutex<Option<LogError>>,
+}
+
+impl Recorder {
+    fn create(path: &Path, setup: &super::Setup) -> anyhow::Result<Self> {
+        let info = SessionInfo {
+            schema_version: SCHEMA_VERSION,
+            source: SessionSource::Sim,
+            subject: "sim".into(),
+            scenarios: Vec::new(),
+            robot_model: setup.model.name.clone(),
+            joint_names: setup.robot_cfg.joint_names.clone(),
+            software_version: env!("CARGO_PKG_VERSION").into(),
+            notes: format!("lure sim, scene {}", setup.scene.name),
+        };
+        let mut w = LogWriter::create(path, &info, 0, WriterOptions::default())?;
+        let obstacles = setup
+            .scene
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ObstacleMsg { id: i as u32, distractor: false, shape: o.clone() })
+            .collect();
+        w.obstacles(0, &ObstaclesMsg { obstacles })?;
+        Ok(Self { writer: Mutex::new(Some(w)), error: Mutex::new(None) })
+    }
+
+    fn observe(&self, w: &SimWorld) {
+        let t_ns = (w.time_s() * 1e9).round() as u64;
+        let s = w.state(0);
+        let msg = RobotStateMsg {
+            position_m: s.world_from_base.translation.to_array(),
+            orientation_xyzw: s.world_from_base.rotation.to_array(),
+            linear_velocity_mps: s.base_linvel_world.to_array(),
+            angular_velocity_radps: s.base_angvel_world.to_array(),
+            joint_positions_rad: s.joint_pos_rad.to_vec(),
+            joint_velocities_radps: s.joint_vel_radps.to_vec(),
+        };
+        let Ok(mut guard) = self.writer.lock() else { return };
+        if let Some(writer) = guard.as_mut()
+            && let Err(e) = writer.robot_state(t_ns, &msg)
+        {
+            // Keep the first error; stop writing, keep what is on disk.
+            *guard = None;
+            if let Ok(mut slot) = self.error.lock() {
+                slot.get_or_insert(e);
+            }
+        }
+    }
+
+    fn finish(self) -> anyhow::Result<u64> {
+        if let Some(e) = self.error.into_inner().ok().flatten() {
+            return Err(e.into());
+        }
+        match self.writer.into_inner().ok().flatten() {
+            Some(w) => Ok(w.finish()?),
+            None => Ok(0),
+        }
+    }
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
@@ -34,9 +107,19 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         1,
         |_| nominal,
     )?;
+    let recorder = args.out.as_deref().map(|p| Recorder::create(p, &setup)).transpose()?;
+    let observe = |w: &SimWorld| {
+        if let Some(r) = &recorder {
+            r.observe(w);
+        }
+    };
     let t0 = Instant::now();
-    let stats = scripted::run(&mut batch, args.seconds, true);
+    let stats = scripted::run(&mut batch, args.seconds, true, Some(&observe));
     let wall_s = t0.elapsed().as_secs_f64();
+    if let (Some(r), Some(path)) = (recorder, &args.out) {
+        let n = r.finish()?;
+        eprintln!("wrote {n} messages to {}", path.display());
+    }
     let s = &stats[0];
     let m = &setup.model;
     let steps = batch.worlds[0].steps();

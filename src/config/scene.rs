@@ -28,7 +28,7 @@ pub struct GroundConfig {
 }
 
 /// One obstacle. `kind` selects the shape; every shape rests on the ground at `position_m` (x, y).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ObstacleConfig {
     /// A box: `size_m` = [depth along its x, width along its y, height] in m, turned by `yaw_rad`.

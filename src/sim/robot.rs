@@ -449,9 +449,20 @@ impl SimRobot {
 
     /// Puts the robot back at `world_from_base` in the standing pose, at rest, targets at default.
     pub fn reset(&mut self, world: &mut PhysicsWorld, world_from_base: Pose) {
-        let poses = self.model.forward_kinematics(world_from_base, &self.default_q);
-        let default_q = self.default_q;
-        self.set_targets(world, &default_q);
+        self.reset_with_joints(world, world_from_base, None);
+    }
+
+    /// Puts the robot at `world_from_base` with joints at `joints` (default: standing), at rest, each
+    /// joint's target at its new position.
+    pub fn reset_with_joints(
+        &mut self,
+        world: &mut PhysicsWorld,
+        world_from_base: Pose,
+        joints: Option<&[f32; NUM_JOINTS]>,
+    ) {
+        let q = *joints.unwrap_or(&self.default_q);
+        let poses = self.model.forward_kinematics(world_from_base, &q);
+        self.set_targets(world, &q);
         for (h, pose) in self.bodies.iter().zip(&poses) {
             if let Some(rb) = world.bodies.get_mut(*h) {
                 rb.set_position(*pose, true);
@@ -459,19 +470,30 @@ impl SimRobot {
                 rb.set_angvel(Vec3::ZERO, true);
             }
         }
-        // Multibody joints keep their own coordinates: zero them (zero = standing) and the velocities,
-        // then rebuild the link poses from the root body's new pose.
-        if let Some(JointHandle::Multibody(h)) = self.joints.first().copied()
-            && let Some((mb, _)) = world.multibody_joints.get_mut(h)
-        {
-            let mut disp = vec![0.0; mb.ndofs()];
-            for l in mb.links().skip(1) {
-                disp[l.assembly_id()] = -l.joint().coords()[3];
+        // Multibody joints keep their own coordinates (zero = standing): set them to q - q_default, zero
+        // the velocities, then rebuild the link poses from the root body's new pose.
+        if let Some(JointHandle::Multibody(first)) = self.joints.first().copied() {
+            let mut wanted = Vec::with_capacity(NUM_JOINTS);
+            for (i, j) in self.joints.iter().enumerate() {
+                if let JointHandle::Multibody(h) = j
+                    && let Some((mb, link)) = world.multibody_joints.get(*h)
+                    && let Some(l) = mb.link(link)
+                {
+                    wanted.push((l.assembly_id(), q[i] - self.default_q[i] - l.joint().coords()[3]));
+                }
             }
-            mb.apply_displacements(&disp);
-            mb.generalized_velocity_mut().fill(0.0);
-            mb.forward_kinematics(&world.bodies, true);
-            mb.update_rigid_bodies(&mut world.bodies, false);
+            if let Some((mb, _)) = world.multibody_joints.get_mut(first) {
+                let mut disp = vec![0.0; mb.ndofs()];
+                for (dof, d) in wanted {
+                    if let Some(slot) = disp.get_mut(dof) {
+                        *slot = d;
+                    }
+                }
+                mb.apply_displacements(&disp);
+                mb.generalized_velocity_mut().fill(0.0);
+                mb.forward_kinematics(&world.bodies, true);
+                mb.update_rigid_bodies(&mut world.bodies, false);
+            }
         }
     }
 

@@ -39,8 +39,12 @@ pub struct RunStats {
     pub all_finite: bool,
 }
 
-/// Runs the pattern for `seconds` on every robot. With `record`, samples state at every pattern update.
-pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
+/// Called at every pattern update (50 Hz) with a world, after its targets are set.
+pub type Observer<'a> = &'a (dyn Fn(&super::SimWorld) + Sync);
+
+/// Runs the pattern for `seconds` on every robot. With `record`, samples state at every pattern update;
+/// `observe`, if given, sees every world at every pattern update (to log it).
+pub fn run(batch: &mut BatchSim, seconds: f32, record: bool, observe: Option<Observer>) -> Vec<RunStats> {
     let mut stats: Vec<Vec<RunStats>> =
         batch.worlds.iter().map(|w| vec![RunStats::default(); w.robots.len()]).collect();
     let steps = (seconds / batch.worlds.first().map_or(0.005, |w| w.dt_s())).round() as u64;
@@ -63,6 +67,9 @@ pub fn run(batch: &mut BatchSim, seconds: f32, record: bool) -> Vec<RunStats> {
                     if record {
                         sample(w, i, &mut st[i], k >= steps / 2);
                     }
+                }
+                if let Some(f) = observe {
+                    f(w);
                 }
             }
             w.step();

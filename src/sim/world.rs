@@ -156,6 +156,11 @@ impl SimWorld {
         self.robots[robot].reset(&mut self.physics, world_from_base);
     }
 
+    /// Puts a robot back at `world_from_base` with the given joint positions (default standing), at rest.
+    pub fn reset_robot_with_joints(&mut self, robot: usize, world_from_base: Pose, joints: Option<&[f32; 12]>) {
+        self.robots[robot].reset_with_joints(&mut self.physics, world_from_base, joints);
+    }
+
     /// Changes a robot's physical parameters (domain randomisation).
     pub fn set_params(&mut self, robot: usize, params: PhysicalParams) {
         self.robots[robot].set_params(&mut self.physics, params);

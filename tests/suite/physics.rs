@@ -123,7 +123,7 @@ fn batch_results_do_not_depend_on_threads() {
         let mut b =
             BatchSim::new(&d.sim, &d.robot, d.model.clone(), &flat(), 4, Layout::Separate, threads, |_| nominal)
                 .unwrap();
-        let stats = lure::sim::scripted::run(&mut b, 1.5, true);
+        let stats = lure::sim::scripted::run(&mut b, 1.5, true, None);
         stats.iter().map(|s| (s.final_xy_m, s.final_base_height_m)).collect::<Vec<_>>()
     };
     assert_eq!(run(1), run(2));

@@ -1,0 +1,5 @@
+//! What the person says and shows, turned into the navigation module's inputs.
+
+pub mod gesture;
+
+pub use gesture::{GESTURE_DIM, gesture_command};

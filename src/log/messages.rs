@@ -1,0 +1,128 @@
+//! The lure message types (schema `lure.*`, JSON-encoded), one per topic. Positions are in the world
+//! frame (z up) in m, angles in rad, times in u64 nanoseconds. Every type derives its JSON schema, which
+//! the writer stores in the log beside the channel.
+
+use crate::config::ObstacleConfig;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Version of the lure log schema. Readers accept every version up to their own.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Where a session came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum SessionSource {
+    /// Recorded at a luring session with motion capture.
+    Live,
+    /// Played by the synthetic human and rod handler in the simulator.
+    Synthetic,
+    /// A plain simulator run (`lure sim --out`): robot state only.
+    Sim,
+}
+
+/// `/lure/session`, once at the start: who, what, with which robot and software.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SessionInfo {
+    pub schema_version: u32,
+    pub source: SessionSource,
+    pub subject: String,
+    /// Scenarios this session covers (`go-there`, `jump-over`, ...).
+    pub scenarios: Vec<String>,
+    pub robot_model: String,
+    /// The 12 joint names, in the order of `joint_positions_rad`.
+    pub joint_names: Vec<String>,
+    pub software_version: String,
+    pub notes: String,
+}
+
+/// `/lure/robot_state`: base pose and velocities (world frame) and joint states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RobotStateMsg {
+    pub position_m: [f32; 3],
+    /// world_from_base rotation as a unit quaternion (x, y, z, w).
+    pub orientation_xyzw: [f32; 4],
+    pub linear_velocity_mps: [f32; 3],
+    pub angular_velocity_radps: [f32; 3],
+    pub joint_positions_rad: Vec<f32>,
+    pub joint_velocities_radps: Vec<f32>,
+}
+
+/// `/lure/rod`: the teaching rod's tip and the target goal g* it defines (the tip on the ground).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RodMsg {
+    pub tip_m: [f32; 3],
+    pub goal_m: [f32; 3],
+    /// Whether the mocap system tracks the rod in this frame.
+    pub tracked: bool,
+}
+
+/// `/lure/human`: the six upper-body keypoints and the person's pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct HumanMsg {
+    pub left_shoulder_m: [f32; 3],
+    pub left_elbow_m: [f32; 3],
+    pub left_wrist_m: [f32; 3],
+    pub right_shoulder_m: [f32; 3],
+    pub right_elbow_m: [f32; 3],
+    pub right_wrist_m: [f32; 3],
+    /// Pelvis (or torso) position.
+    pub pelvis_m: [f32; 3],
+    /// Heading of the person about world z: the direction they face.
+    pub yaw_rad: f32,
+    pub tracked: bool,
+}
+
+/// One obstacle: its shape (box, cylinder, tire, as in scene configs) and whether it is a distractor
+/// (square or circular objects that are not part of the task).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ObstacleMsg {
+    pub id: u32,
+    pub distractor: bool,
+    pub shape: ObstacleConfig,
+}
+
+/// `/lure/obstacles`: every obstacle, at the start and whenever one moves.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ObstaclesMsg {
+    pub obstacles: Vec<ObstacleMsg>,
+}
+
+/// How a verbal command reached us.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum VerbalSource {
+    Typed,
+    Asr,
+    Replay,
+    Synthetic,
+}
+
+/// `/lure/verbal`: one verbal command. Logged at its end time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct VerbalMsg {
+    pub text: String,
+    pub start_ns: u64,
+    pub end_ns: u64,
+    pub source: VerbalSource,
+    /// Recogniser confidence in [0, 1]; 1 for typed commands.
+    pub confidence: f32,
+}
+
+/// Scenario and episode boundaries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum MarkerKind {
+    ScenarioStart,
+    ScenarioEnd,
+    EpisodeStart,
+    EpisodeEnd,
+}
+
+/// `/lure/markers`: a scenario or episode boundary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct MarkerMsg {
+    pub kind: MarkerKind,
+    pub scenario: String,
+    pub episode: u32,
+}
