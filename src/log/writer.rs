@@ -182,10 +182,10 @@ impl LogWriter {
     }
 
     fn maybe_scene(&mut self, t_ns: u64) -> Result<(), LogError> {
-        if let Some(last) = self.last_scene_ns {
-            if t_ns < last.saturating_add(self.opts.scene_interval_ns) {
-                return Ok(());
-            }
+        if let Some(last) = self.last_scene_ns
+            && t_ns < last.saturating_add(self.opts.scene_interval_ns)
+        {
+            return Ok(());
         }
         self.last_scene_ns = Some(t_ns);
         let update = foxglove::scene_update(t_ns, &self.obstacles, self.rod.as_ref(), self.human.as_ref());

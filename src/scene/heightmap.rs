@@ -77,6 +77,6 @@ mod tests {
         }
         // The low turned box is under the threshold.
         let hm = heightmap(&obs, &grid, &Pose::from_parts(Vec3::new(0.0, 2.5, 0.3), Quat::IDENTITY));
-        assert!(hm.heights_m.iter().any(|h| *h == 0.04) && hm.obstacle_map(0.05).iter().all(|c| *c == 0));
+        assert!(hm.heights_m.contains(&0.04) && hm.obstacle_map(0.05).iter().all(|c| *c == 0));
     }
 }

@@ -61,7 +61,7 @@ fn slice<T: Clone>(v: &[(u64, T)], t0: u64, t1: u64) -> Vec<(u64, T)> {
     v[a..b.max(a)].to_vec()
 }
 
-/// The scenario in force at `t`: the latest scenario-start marker at or before it, else the session's first.
+/// The scenario in force at `t` (an episode's first command): the latest scenario-start marker at or before it, else the session's first.
 fn scenario_at(session: &Session, t: u64) -> String {
     session
         .markers
@@ -102,9 +102,10 @@ pub fn reconstruct(session: &Session) -> Scene {
             [s0.orientation_xyzw[0], s0.orientation_xyzw[1], s0.orientation_xyzw[2], s0.orientation_xyzw[3]];
         let start_pose = Pose::from_parts(Vec3::from_array(s0.position_m), Quat::from_xyzw(x, y, z, qw).normalize());
         let start_joints_rad = <[f32; NUM_JOINTS]>::try_from(s0.joint_positions_rad.as_slice()).ok();
+        let first_command = session.verbal.iter().map(|(t, _)| *t).find(|t| *t >= start).unwrap_or(start);
         episodes.push(Episode {
             index: episodes.len(),
-            scenario: scenario_at(session, start),
+            scenario: scenario_at(session, first_command),
             start_ns: start,
             end_ns: t1,
             start_pose,

@@ -285,6 +285,7 @@ impl SimRobot {
                 c.set_friction(params.friction);
             }
         }
+        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
         for i in 0..NUM_JOINTS {
             if self.actuation != Actuation::Implicit {
                 break;
@@ -334,6 +335,7 @@ impl SimRobot {
     /// Sets the 12 joint position targets (rad, config order) the PD motors track.
     pub fn set_targets(&mut self, world: &mut PhysicsWorld, targets: &[f32; NUM_JOINTS]) {
         let (kp, kd) = (self.kp * self.params.motor_strength, self.kd * self.params.motor_strength);
+        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
         for i in 0..NUM_JOINTS {
             let t = targets[i];
             if t.to_bits() == self.targets[i].to_bits() {
@@ -392,6 +394,7 @@ impl SimRobot {
         let base = &world.bodies[self.bodies[0]];
         let mut joint_pos_rad = [0.0; NUM_JOINTS];
         let mut joint_vel_radps = [0.0; NUM_JOINTS];
+        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
         for i in 0..NUM_JOINTS {
             let (q, qd, _) = self.impulse_or_multibody_state(world, i);
             joint_pos_rad[i] = self.default_q[i] + q;

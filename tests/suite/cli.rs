@@ -78,3 +78,24 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         assert!(stderr(&o).starts_with("error:") && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn sim_out_then_inspect() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let o = lure(&["sim", "--seconds", "1", "--scene", "obstacles", "--out", log.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = lure(&["inspect", dir.path().to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let s = &v["sessions"][0];
+    assert_eq!(s["source"], "sim");
+    assert_eq!(s["topics"]["/lure/robot_state"]["count"], 50);
+    assert_eq!(s["topics"]["/tf"]["count"], 50);
+    assert!((s["topics"]["/lure/robot_state"]["rate_hz"].as_f64().unwrap() - 50.0).abs() < 0.5);
+    // A damaged file among good ones: reported, exit code 2, the good one still listed.
+    std::fs::write(dir.path().join("bad.mcap"), b"\x89MCAP0\r\nbroken").unwrap();
+    let o = lure(&["inspect", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stdout(&o).contains("run.mcap") && stderr(&o).contains("bad.mcap"), "{}", stderr(&o));
+}
