@@ -10,6 +10,7 @@ pub mod cli;
 pub mod config;
 pub mod geom;
 pub mod interaction;
+pub mod locomotion;
 pub mod log;
 pub mod rng;
 pub mod robot;

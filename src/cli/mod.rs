@@ -4,6 +4,7 @@
 mod bench;
 mod common;
 mod config;
+mod eval;
 mod inspect;
 mod sim;
 
@@ -27,6 +28,9 @@ pub enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(bench::Bench),
+    /// Evaluation protocols.
+    #[command(subcommand)]
+    Eval(eval::Eval),
     /// What is in a log or a directory of logs: topics, rates, gaps, time and episodes per scenario.
     Inspect(inspect::Args),
     /// Show resolved configs.
@@ -46,5 +50,6 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(b) => bench::run(b),
         Command::Config(c) => config::run(c),
         Command::Inspect(a) => inspect::run(a),
+        Command::Eval(e) => eval::run(e),
     }
 }

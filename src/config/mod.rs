@@ -8,10 +8,12 @@
 //! When no file is given, `configs/<name>.toml` in the current directory is used if present, otherwise the
 //! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
 
+mod planner;
 mod robot;
 mod scene;
 mod sim;
 
+pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
@@ -170,6 +172,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (RobotConfig::NAME, RobotConfig::DEFAULT_PATH),
     (SimConfig::NAME, SimConfig::DEFAULT_PATH),
     (SceneConfig::NAME, SceneConfig::DEFAULT_PATH),
+    (PlannerConfig::NAME, PlannerConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -182,6 +185,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         RobotConfig::NAME => render::<RobotConfig>(path, sets),
         SimConfig::NAME => render::<SimConfig>(path, sets),
         SceneConfig::NAME => render::<SceneConfig>(path, sets),
+        PlannerConfig::NAME => render::<PlannerConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

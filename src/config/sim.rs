@@ -23,9 +23,9 @@ pub struct SimConfig {
     pub gravity_mps2: f32,
     /// Joint formulation. Default `impulse` (chosen by `lure bench sim`, see README).
     pub joint_model: JointModel,
-    /// Solver iterations (substeps) per step (rapier `num_solver_iterations`). Default 2.
+    /// Solver iterations (substeps) per step (rapier `num_solver_iterations`). Default 1.
     pub solver_iterations: usize,
-    /// Internal PGS iterations per solver iteration. Default 3.
+    /// Internal PGS iterations per solver iteration. Default 4.
     pub internal_pgs_iterations: usize,
     /// Stabilisation (unbiased) iterations per solver iteration. Default 0.
     pub stabilization_iterations: usize,
@@ -108,8 +108,8 @@ impl Default for SimConfig {
             dt_s: 0.005,
             gravity_mps2: 9.81,
             joint_model: JointModel::Impulse,
-            solver_iterations: 2,
-            internal_pgs_iterations: 3,
+            solver_iterations: 1,
+            internal_pgs_iterations: 4,
             stabilization_iterations: 0,
             warmstart_joints: true,
             ccd: false,

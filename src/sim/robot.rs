@@ -6,9 +6,10 @@
 //! applied to the joint's two bodies, as the robot's motor drivers do; or implicit, rapier's force-based
 //! joint motor (a spring-damper row in the solver, its impulse clipped to the effort limit).
 //!
-//! Joint coordinates: each joint's frames are built so that rapier's joint angle is zero in the standing
-//! pose, i.e. `q = q_default + angle`. This keeps angle read-back away from the +-pi wrap even for the
-//! rear thighs' 4.5 rad upper limit, and lets the multibody formulation start in the standing pose.
+//! Joint coordinates: rapier measures a joint's angle (and applies its limits) within +-pi of the joint
+//! frames' zero, so each joint's frames are built with the zero in the middle of its range:
+//! `q = q_mid + angle`. Every Go2 range is under 2 pi, so no reading ever crosses the wrap (the rear
+//! thighs' -0.52..4.54 rad would, measured from standing).
 
 use super::terrain::{ROBOT_GROUP, TERRAIN_GROUP};
 use crate::config::{Actuation, JointModel as JointFormulation, RobotConfig};
@@ -96,6 +97,8 @@ pub struct SimRobot {
     joints: Vec<JointHandle>,
     frames: Vec<JointFrames>,
     default_q: [f32; NUM_JOINTS],
+    /// Joint angle at rapier's zero: the middle of each joint's range (standing for unlimited joints).
+    ref_q: [f32; NUM_JOINTS],
     kp: f32,
     kd: f32,
     armature: f32,
@@ -133,6 +136,16 @@ impl SimRobot {
         let mut default_q = [0.0; NUM_JOINTS];
         default_q.copy_from_slice(&cfg.default_joint_pos_rad[..NUM_JOINTS]);
         let poses = model.forward_kinematics(world_from_base, &default_q);
+        // rapier measures joint angles within +-pi of its zero, limits included: put the zero in the middle
+        // of each joint's range (every range is under 2 pi), so q = ref_q + angle never wraps.
+        let ref_q: [f32; NUM_JOINTS] = std::array::from_fn(|i| {
+            let j = &model.joints[i];
+            if j.lower_rad.is_finite() && j.upper_rad.is_finite() {
+                0.5 * (j.lower_rad + j.upper_rad)
+            } else {
+                default_q[i]
+            }
+        });
         let robot_filter = if cfg.collision.self_collisions { TERRAIN_GROUP | ROBOT_GROUP } else { TERRAIN_GROUP };
         let groups = InteractionGroups::new(ROBOT_GROUP, robot_filter, InteractionTestMode::And);
 
@@ -171,7 +184,7 @@ impl SimRobot {
             let j = &model.joints[i];
             let align = GenericJoint::complete_ang_frame(j.axis);
             // Frame 1 in the parent at the standing angle, frame 2 in the child: angle 0 = standing.
-            let stand = Quat::from_axis_angle(j.axis, default_q[i]);
+            let stand = Quat::from_axis_angle(j.axis, ref_q[i]);
             let frame1 =
                 Pose::from_parts(j.parent_from_joint.translation, j.parent_from_joint.rotation * stand * align);
             let frame2 = Pose::from_parts(Vec3::ZERO, align);
@@ -188,7 +201,7 @@ impl SimRobot {
                     .motor_max_force(JointAxis::AngX, effort);
             }
             if j.lower_rad.is_finite() && j.upper_rad.is_finite() {
-                builder = builder.limits(JointAxis::AngX, [j.lower_rad - default_q[i], j.upper_rad - default_q[i]]);
+                builder = builder.limits(JointAxis::AngX, [j.lower_rad - ref_q[i], j.upper_rad - ref_q[i]]);
             }
             let data = builder.build();
             let (parent, child) = (bodies[j.parent], bodies[j.child]);
@@ -199,7 +212,8 @@ impl SimRobot {
                     JointHandle::Multibody(h.unwrap_or_else(|| unreachable!("a tree has no multibody loops")))
                 }
             };
-            slots[i] = Some((handle, JointFrames { parent_rot: frame1.rotation, child_rot: frame2.rotation }));
+            let frames = JointFrames { parent_rot: frame1.rotation, child_rot: frame2.rotation };
+            slots[i] = Some((handle, frames));
         }
         for s in slots.into_iter().flatten() {
             joints.push(s.0);
@@ -213,6 +227,7 @@ impl SimRobot {
             joints,
             frames,
             default_q,
+            ref_q,
             kp,
             kd,
             armature: cfg.pd.armature_kg_m2,
@@ -222,6 +237,10 @@ impl SimRobot {
         };
         robot.set_params(world, params);
         robot.set_multibody_armature(world);
+        // Multibody links start at their coordinates' zero (mid-range): put them in the standing pose.
+        if formulation == JointFormulation::Multibody {
+            robot.reset(world, world_from_base);
+        }
         robot
     }
 
@@ -269,11 +288,12 @@ impl SimRobot {
                 mass += params.added_mass_kg;
             }
             let mut inertia = b.inertial.inertia * params.inertia_scale;
-            // Impulse joints: the motor's reflected inertia rides on the child link, about the joint axis.
+            // Impulse joints: the motor's reflected inertia rides on the child link. It is added about every
+            // axis, not only the joint's: an isotropic addition has no gyroscopic torque, while a large
+            // inertia about one axis of a light link made fast tumbles blow up (a fallen robot, explicit PD).
             let impulse = matches!(self.joints.first(), Some(JointHandle::Impulse(_)));
-            if let Some(j) = self.model.joints.iter().find(|j| j.child == i).filter(|_| impulse) {
-                let a = j.axis;
-                inertia += Mat3::from_cols(a * a.x, a * a.y, a * a.z) * self.armature;
+            if impulse && self.model.joints.iter().any(|j| j.child == i) {
+                inertia += Mat3::IDENTITY * self.armature;
             }
             let mp = MassProperties::with_inertia_matrix(com, mass, inertia);
             if let Some(rb) = world.bodies.get_mut(*h) {
@@ -285,14 +305,14 @@ impl SimRobot {
                 c.set_friction(params.friction);
             }
         }
-        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
+        #[allow(clippy::needless_range_loop)] // indexes targets, ref_q and joints together
         for i in 0..NUM_JOINTS {
             if self.actuation != Actuation::Implicit {
                 break;
             }
             let effort = self.model.joints[i].effort_nm * params.motor_strength;
             let (kp, kd) = (self.kp * params.motor_strength, self.kd * params.motor_strength);
-            let target = self.targets[i] - self.default_q[i];
+            let target = self.targets[i] - self.ref_q[i];
             self.with_joint_data(world, i, |d| {
                 d.set_motor_position(JointAxis::AngX, target, kp, kd);
                 d.set_motor_max_force(JointAxis::AngX, effort);
@@ -335,7 +355,7 @@ impl SimRobot {
     /// Sets the 12 joint position targets (rad, config order) the PD motors track.
     pub fn set_targets(&mut self, world: &mut PhysicsWorld, targets: &[f32; NUM_JOINTS]) {
         let (kp, kd) = (self.kp * self.params.motor_strength, self.kd * self.params.motor_strength);
-        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
+        #[allow(clippy::needless_range_loop)] // indexes targets, ref_q and joints together
         for i in 0..NUM_JOINTS {
             let t = targets[i];
             if t.to_bits() == self.targets[i].to_bits() {
@@ -345,7 +365,7 @@ impl SimRobot {
             if self.actuation != Actuation::Implicit {
                 continue;
             }
-            let target = t - self.default_q[i];
+            let target = t - self.ref_q[i];
             self.with_joint_data(world, i, |d| {
                 d.set_motor_position(JointAxis::AngX, target, kp, kd);
             });
@@ -360,12 +380,9 @@ impl SimRobot {
         }
         let mut torques = [Vec3::ZERO; 16];
         let n = self.bodies.len().min(torques.len());
-        let s = self.params.motor_strength;
         for (i, j) in self.model.joints.iter().enumerate() {
             let (q, qd, axis_world) = self.impulse_or_multibody_state(world, i);
-            let tau = s * (self.kp * (self.targets[i] - self.default_q[i] - q) - self.kd * qd);
-            let lim = j.effort_nm * s;
-            let t = axis_world * tau.clamp(-lim, lim);
+            let t = axis_world * self.motor_torque(i, self.ref_q[i] + q, qd);
             if j.child < n && j.parent < n {
                 torques[j.child] += t;
                 torques[j.parent] -= t;
@@ -379,14 +396,23 @@ impl SimRobot {
         }
     }
 
-    /// The PD torque law's torques for the current state (N m), clipped like the motors.
-    pub fn pd_torques(&self, state: &RobotState) -> [f32; NUM_JOINTS] {
+    /// The motor torque of joint `i` at position `q` and rate `qd`: the PD law, clipped to the effort limit,
+    /// and in the direction of motion to a torque-speed line that falls to zero at the velocity limit (an
+    /// electric motor's back-EMF), N m.
+    fn motor_torque(&self, i: usize, q: f32, qd: f32) -> f32 {
         let s = self.params.motor_strength;
-        std::array::from_fn(|i| {
-            let tau = s * (self.kp * (self.targets[i] - state.joint_pos_rad[i]) - self.kd * state.joint_vel_radps[i]);
-            let lim = self.model.joints[i].effort_nm * s;
-            tau.clamp(-lim, lim)
-        })
+        let j = &self.model.joints[i];
+        let tau = s * (self.kp * (self.targets[i] - q) - self.kd * qd);
+        let mut lim = j.effort_nm * s;
+        if tau * qd > 0.0 && j.velocity_radps > 0.0 {
+            lim *= (1.0 - qd.abs() / j.velocity_radps).max(0.0);
+        }
+        tau.clamp(-lim, lim)
+    }
+
+    /// The motors' torques for the current state (N m), as applied.
+    pub fn pd_torques(&self, state: &RobotState) -> [f32; NUM_JOINTS] {
+        std::array::from_fn(|i| self.motor_torque(i, state.joint_pos_rad[i], state.joint_vel_radps[i]))
     }
 
     /// Reads base pose, base velocities and joint positions and velocities.
@@ -394,10 +420,10 @@ impl SimRobot {
         let base = &world.bodies[self.bodies[0]];
         let mut joint_pos_rad = [0.0; NUM_JOINTS];
         let mut joint_vel_radps = [0.0; NUM_JOINTS];
-        #[allow(clippy::needless_range_loop)] // indexes targets, default_q and joints together
+        #[allow(clippy::needless_range_loop)] // indexes targets, ref_q and joints together
         for i in 0..NUM_JOINTS {
             let (q, qd, _) = self.impulse_or_multibody_state(world, i);
-            joint_pos_rad[i] = self.default_q[i] + q;
+            joint_pos_rad[i] = self.ref_q[i] + q;
             joint_vel_radps[i] = qd;
         }
         RobotState {
@@ -482,7 +508,7 @@ impl SimRobot {
                     && let Some((mb, link)) = world.multibody_joints.get(*h)
                     && let Some(l) = mb.link(link)
                 {
-                    wanted.push((l.assembly_id(), q[i] - self.default_q[i] - l.joint().coords()[3]));
+                    wanted.push((l.assembly_id(), q[i] - self.ref_q[i] - l.joint().coords()[3]));
                 }
             }
             if let Some((mb, _)) = world.multibody_joints.get_mut(first) {

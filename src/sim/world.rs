@@ -137,6 +137,20 @@ impl SimWorld {
         r.colliders().filter(|(h, _)| !feet.contains(h)).filter(|(h, _)| sensing::in_contact(&self.physics, *h)).count()
     }
 
+    /// Whether any foot of a robot touches an obstacle (not the ground), e.g. steps on a tire.
+    pub fn touches_obstacle(&self, robot: usize) -> bool {
+        self.robots[robot].foot_colliders().iter().any(|f| {
+            self.physics
+                .narrow_phase
+                .contact_pairs_with(*f)
+                .filter(|p| p.manifolds().iter().any(|m| m.points.iter().any(|pt| pt.dist <= 1e-3)))
+                .any(|p| {
+                    let other = if p.collider1 == *f { p.collider2 } else { p.collider1 };
+                    self.terrain.obstacle_of(other).is_some()
+                })
+        })
+    }
+
     /// Pins a robot's base in place (or frees it): for actuator tests with the legs in the air.
     pub fn fix_base(&mut self, robot: usize, fixed: bool) {
         let h = self.robots[robot].base();

@@ -99,3 +99,17 @@ fn sim_out_then_inspect() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stdout(&o).contains("run.mcap") && stderr(&o).contains("bad.mcap"), "{}", stderr(&o));
 }
+
+#[test]
+fn eval_tracker_json_has_the_contract_keys() {
+    let o = lure(&["eval", "tracker", "--robots", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["lin_vel_error_mps", "yaw_rate_error_radps", "fall_rate", "stand_drift_m", "box_clear_rate"] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    for h in ["0.10", "0.15", "0.20", "0.25"] {
+        assert!(v["box_clear_rate"].get(h).is_some(), "box {h}: {v}");
+    }
+    assert_eq!(v["grid"].as_array().unwrap().len(), 15);
+}

@@ -151,3 +151,50 @@ fn drop_does_not_gain_energy_or_explode() {
         assert!(s.world_from_base.translation.z > 0.0 && s.world_from_base.translation.z < 0.3);
     }
 }
+
+/// A rear thigh driven to 4.4 rad (3.5 rad from standing, past the +-pi wrap) reads 4.4 and stays there
+/// instead of spinning.
+#[test]
+fn joints_read_across_their_whole_range() {
+    let d = defaults(&[], &[]);
+    let mut w = world_with_robot(&d, &flat());
+    w.reset_robot(0, Pose::from_parts(Vec3::new(0.0, 0.0, 1.0), Quat::IDENTITY));
+    w.fix_base(0, true);
+    let mut targets = *w.robots[0].default_joint_pos();
+    let rl_thigh = 7;
+    targets[rl_thigh] = 4.4;
+    w.set_targets(0, &targets);
+    let mut max_speed = 0.0f32;
+    run(&mut w, 2.0, |w| max_speed = max_speed.max(w.state(0).joint_vel_radps[rl_thigh].abs()));
+    let q = w.state(0).joint_pos_rad[rl_thigh];
+    assert!((q - 4.4).abs() < 0.1, "read {q} rad");
+    assert!(max_speed < 40.0, "the joint spun at {max_speed} rad/s");
+}
+
+/// A robot thrown upside down with its motors flailing (random targets at 50 Hz) tumbles without
+/// exploding: links stay slow and joints together.
+#[test]
+fn tumbling_robot_with_flailing_motors_does_not_explode() {
+    let d = defaults(&[], &[]);
+    let mut w = world_with_robot(&d, &flat());
+    w.reset_robot(0, Pose::from_parts(Vec3::new(0.0, 0.0, 0.6), Quat::from_rotation_x(2.8)));
+    let mut rng = Rng::seed(5);
+    let (mut vmax, mut sep) = (0.0f32, 0.0f32);
+    for k in 0..1500 {
+        if k % 4 == 0 {
+            let mut q = *w.robots[0].default_joint_pos();
+            for x in &mut q {
+                *x += rng.uniform(-1.5, 1.5);
+            }
+            w.set_targets(0, &q);
+        }
+        w.step();
+        for h in w.robots[0].body_handles() {
+            vmax = vmax.max(w.physics.bodies[*h].linvel().length());
+        }
+        sep = sep.max(w.robots[0].max_joint_separation_m(&w.physics));
+    }
+    eprintln!("tumbling: max link speed {vmax:.2} m/s, max joint separation {:.1} mm", sep * 1e3);
+    assert!(vmax < 15.0, "a link reached {vmax} m/s");
+    assert!(sep < 0.03, "joints separated by {sep} m");
+}

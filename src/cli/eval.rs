@@ -1,0 +1,93 @@
+//! `lure eval`: evaluation protocols. `lure eval tracker` runs the velocity tracker protocol
+//! (`locomotion::eval`) and prints a table and, with `--json`, the figures.
+
+use super::SetupArgs;
+use crate::locomotion::eval::{EvalSetup, evaluate};
+use crate::locomotion::{TrotController, TrotParams};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum Eval {
+    /// The velocity tracker protocol: command grid with pushes, standing drift, boxes, tires.
+    Tracker(TrackerArgs),
+}
+
+/// Which tracker to evaluate.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum TrackerKind {
+    /// The model-based trot controller (gait generator, Raibert placement, leg IK).
+    Trot,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrackerArgs {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// The tracker.
+    #[arg(long, value_enum, default_value_t = TrackerKind::Trot)]
+    pub tracker: TrackerKind,
+    /// Robots per test.
+    #[arg(long, default_value_t = 20)]
+    pub robots: usize,
+    /// Seed of the pushes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
+    let Eval::Tracker(a) = e;
+    anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
+    let setup = a.setup.load()?;
+    let es = EvalSetup {
+        sim: &setup.sim_cfg,
+        robot: &setup.robot_cfg,
+        model: setup.model.clone(),
+        robots: a.robots,
+        seed: a.seed,
+    };
+    let t0 = Instant::now();
+    let report = match a.tracker {
+        TrackerKind::Trot => {
+            let params = TrotParams {
+                dt_s: setup.sim_cfg.dt_s * crate::locomotion::rollout::DECIMATION as f32,
+                ..TrotParams::default()
+            };
+            evaluate(&es, &TrotController::new(&setup.model, params))
+        }
+    };
+    let wall_s = t0.elapsed().as_secs_f64();
+    if a.json {
+        let mut v = serde_json::to_value(&report)?;
+        v["wall_s"] = serde_json::json!(wall_s);
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("tracker {} , {} robots per test, {:.1} s", report.tracker, report.robots, wall_s);
+    println!("{:>8} {:>9} {:>12} {:>12} {:>6}", "v m/s", "w rad/s", "|dv| m/s", "|dw| rad/s", "falls");
+    for c in &report.grid {
+        println!(
+            "{:>8.2} {:>9.2} {:>12.3} {:>12.3} {:>5.0}%",
+            c.speed_mps,
+            c.yaw_rate_radps,
+            c.lin_vel_error_mps,
+            c.yaw_rate_error_radps,
+            c.fall_rate * 100.0
+        );
+    }
+    println!(
+        "mean velocity error {:.3} m/s, yaw-rate error {:.3} rad/s, falls {:.1}%",
+        report.lin_vel_error_mps,
+        report.yaw_rate_error_radps,
+        report.fall_rate * 100.0
+    );
+    println!("standing drift {:.3} m", report.stand_drift_m);
+    for (h, r) in &report.box_clear_rate {
+        println!("box {h} m cleared by {:.0}%", r * 100.0);
+    }
+    println!("tire gap passed by {:.0}%", report.tire_pass_rate * 100.0);
+    Ok(ExitCode::SUCCESS)
+}

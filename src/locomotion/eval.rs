@@ -1,0 +1,252 @@
+//! The velocity tracker's evaluation protocol (`lure eval tracker`), the same for every tracker:
+//!
+//! - a grid of commands, v in {0, 0.25, 0.5, 0.75, 1.0} m/s x yaw rate in {-pi/3, 0, +pi/3} rad/s, 10 s each,
+//!   N robots (default 20), pushes up to 0.5 m/s about every 3 s: mean |v - v_cmd| (forward velocity in the
+//!   base's heading frame) and |w - w_cmd| over the last 8 s, and the share of robots that fell;
+//! - standing still 10 s, no pushes: the base's horizontal drift;
+//! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
+//!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright;
+//! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
+//!   without a foot on a tire, upright.
+//!
+//! A robot has fallen when its trunk tilts more than 60 deg or its base drops below 0.12 m.
+
+use super::planner::VelocityCommand;
+use super::rollout::{DECIMATION, act, step_physics};
+use super::tracker::VelocityTracker;
+use crate::config::{ObstacleConfig, RobotConfig, SceneConfig, SimConfig};
+use crate::geom::{Pose, Quat, Vec3, tilt, yaw};
+use crate::rng::Rng;
+use crate::robot::RobotModel;
+use crate::sim::{PhysicalParams, PushSchedule, SimWorld};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+pub const GRID_SPEEDS_MPS: [f32; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+pub const GRID_YAW_RATES_RADPS: [f32; 3] = [-std::f32::consts::FRAC_PI_3, 0.0, std::f32::consts::FRAC_PI_3];
+pub const BOX_HEIGHTS_M: [f32; 4] = [0.10, 0.15, 0.20, 0.25];
+const GRID_S: f32 = 10.0;
+const SETTLE_S: f32 = 2.0;
+
+/// Everything the protocol needs.
+pub struct EvalSetup<'a> {
+    pub sim: &'a SimConfig,
+    pub robot: &'a RobotConfig,
+    pub model: Arc<RobotModel>,
+    pub robots: usize,
+    pub seed: u64,
+}
+
+/// One grid cell's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct GridCell {
+    pub speed_mps: f32,
+    pub yaw_rate_radps: f32,
+    pub lin_vel_error_mps: f32,
+    pub yaw_rate_error_radps: f32,
+    pub fall_rate: f32,
+}
+
+/// The protocol's figures (JSON keys of `lure eval tracker --json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackerReport {
+    pub tracker: String,
+    pub robots: usize,
+    pub lin_vel_error_mps: f32,
+    pub yaw_rate_error_radps: f32,
+    pub fall_rate: f32,
+    pub stand_drift_m: f32,
+    /// Keyed by box height in m ("0.10", ...).
+    pub box_clear_rate: BTreeMap<String, f32>,
+    pub tire_pass_rate: f32,
+    pub grid: Vec<GridCell>,
+}
+
+fn fallen(world: &SimWorld, i: usize) -> bool {
+    let s = world.state(i);
+    tilt(s.world_from_base.rotation) > 60f32.to_radians() || s.world_from_base.translation.z < 0.12
+}
+
+/// Runs `robots` robots of one world with `command`, for `seconds`, calling `each` every control period.
+#[allow(clippy::too_many_arguments)]
+fn run_world<T: VelocityTracker + Clone>(
+    setup: &EvalSetup,
+    scene: &SceneConfig,
+    tracker: &T,
+    start: Pose,
+    command: VelocityCommand,
+    seconds: f32,
+    pushes: bool,
+    seed: u64,
+    mut each: impl FnMut(&SimWorld, usize, f32),
+) -> SimWorld {
+    let mut world = SimWorld::new(setup.sim, setup.robot, setup.model.clone(), scene);
+    let nominal = PhysicalParams::nominal(setup.robot);
+    for _ in 0..setup.robots {
+        world.add_robot(start, nominal);
+    }
+    let mut trackers: Vec<T> = (0..setup.robots).map(|_| tracker.clone()).collect();
+    for t in &mut trackers {
+        t.reset();
+    }
+    let mut rngs: Vec<Rng> = (0..setup.robots).map(|i| Rng::fork(seed, i as u64)).collect();
+    let mut schedules: Vec<PushSchedule> =
+        rngs.iter_mut().map(|r| PushSchedule::new(&setup.sim.randomization, 0.0, r)).collect();
+    let periods = (seconds / (setup.sim.dt_s * DECIMATION as f32)).round() as usize;
+    for k in 0..periods {
+        for i in 0..setup.robots {
+            if pushes && let Some(dv) = schedules[i].poll(world.time_s(), &mut rngs[i]) {
+                world.push(i, dv);
+            }
+            act(&mut world, i, &mut trackers[i], command);
+        }
+        step_physics(&mut world);
+        let t = (k + 1) as f32 * setup.sim.dt_s * DECIMATION as f32;
+        for i in 0..setup.robots {
+            each(&world, i, t);
+        }
+    }
+    world
+}
+
+fn standing_start(setup: &EvalSetup, x: f32, y: f32) -> Pose {
+    Pose::from_parts(Vec3::new(x, y, setup.robot.spawn.base_height_m), Quat::IDENTITY)
+}
+
+/// Runs the whole protocol.
+pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &T) -> TrackerReport {
+    let n = setup.robots;
+    let flat = SceneConfig::default();
+    let cells: Vec<(f32, f32)> =
+        GRID_SPEEDS_MPS.iter().flat_map(|v| GRID_YAW_RATES_RADPS.iter().map(move |w| (*v, *w))).collect();
+    let grid: Vec<GridCell> = cells
+        .par_iter()
+        .enumerate()
+        .map(|(c, &(v, w))| {
+            let cmd = VelocityCommand { forward_mps: v, yaw_rate_radps: w, stand: false };
+            let (mut ev, mut ew, mut samples) = (vec![0.0f64; n], vec![0.0f64; n], vec![0u32; n]);
+            let mut fell = vec![false; n];
+            run_world(
+                setup,
+                &flat,
+                tracker,
+                standing_start(setup, 0.0, 0.0),
+                cmd,
+                GRID_S,
+                true,
+                setup.seed + c as u64,
+                |w_, i, t| {
+                    if fallen(w_, i) {
+                        fell[i] = true;
+                    }
+                    if t >= SETTLE_S && !fell[i] {
+                        let s = w_.state(i);
+                        let heading = Quat::from_rotation_z(yaw(s.world_from_base.rotation));
+                        let v_h = heading.inverse() * s.base_linvel_world;
+                        ev[i] += f64::from((v_h.x - v).abs());
+                        ew[i] += f64::from((s.base_angvel_world.z - w).abs());
+                        samples[i] += 1;
+                    }
+                },
+            );
+            let mean = |e: &[f64]| {
+                let per: Vec<f64> =
+                    e.iter().zip(&samples).filter(|(_, s)| **s > 0).map(|(e, s)| e / f64::from(*s)).collect();
+                if per.is_empty() { f32::NAN } else { (per.iter().sum::<f64>() / per.len() as f64) as f32 }
+            };
+            GridCell {
+                speed_mps: v,
+                yaw_rate_radps: w,
+                lin_vel_error_mps: mean(&ev),
+                yaw_rate_error_radps: mean(&ew),
+                fall_rate: fell.iter().filter(|f| **f).count() as f32 / n as f32,
+            }
+        })
+        .collect();
+    let avg = |f: fn(&GridCell) -> f32| grid.iter().map(f).sum::<f32>() / grid.len() as f32;
+
+    // Standing still.
+    let stand = VelocityCommand { forward_mps: 0.0, yaw_rate_radps: 0.0, stand: true };
+    let start = standing_start(setup, 0.0, 0.0);
+    let w = run_world(setup, &flat, tracker, start, stand, 10.0, false, setup.seed + 100, |_, _, _| {});
+    let stand_drift_m =
+        (0..n).map(|i| (w.state(i).world_from_base.translation - start.translation).truncate().length()).sum::<f32>()
+            / n as f32;
+
+    // Boxes across the path.
+    let box_x = 1.5;
+    let box_clear_rate: BTreeMap<String, f32> = BOX_HEIGHTS_M
+        .par_iter()
+        .map(|&h| {
+            let scene = SceneConfig {
+                name: format!("box {h}"),
+                obstacles: vec![ObstacleConfig::Box { position_m: [box_x, 0.0], size_m: [0.3, 3.0, h], yaw_rad: 0.0 }],
+                ..SceneConfig::default()
+            };
+            let cmd = VelocityCommand { forward_mps: 0.8, yaw_rate_radps: 0.0, stand: false };
+            let mut fell = vec![false; n];
+            let w = run_world(
+                setup,
+                &scene,
+                tracker,
+                standing_start(setup, 0.0, 0.0),
+                cmd,
+                8.0,
+                false,
+                setup.seed + 200,
+                |w_, i, _| {
+                    fell[i] |= fallen(w_, i);
+                },
+            );
+            let cleared =
+                (0..n).filter(|&i| !fell[i] && w.state(i).world_from_base.translation.x > box_x + 0.5).count();
+            (format!("{h:.2}"), cleared as f32 / n as f32)
+        })
+        .collect();
+
+    // Between two tires of a row across the path.
+    let tires_x = 1.5;
+    let scene = SceneConfig {
+        name: "tires".into(),
+        obstacles: [-1.5f32, -0.5, 0.5, 1.5]
+            .iter()
+            .map(|y| ObstacleConfig::Tire {
+                position_m: [tires_x, *y],
+                outer_radius_m: 0.3,
+                width_m: 0.12,
+                height_m: 0.2,
+            })
+            .collect(),
+        ..SceneConfig::default()
+    };
+    let cmd = VelocityCommand { forward_mps: 0.6, yaw_rate_radps: 0.0, stand: false };
+    let mut bad = vec![false; n];
+    let w = run_world(
+        setup,
+        &scene,
+        tracker,
+        standing_start(setup, 0.0, 0.0),
+        cmd,
+        7.0,
+        false,
+        setup.seed + 300,
+        |w_, i, _| {
+            bad[i] |= fallen(w_, i) || w_.touches_obstacle(i);
+        },
+    );
+    let passed = (0..n).filter(|&i| !bad[i] && w.state(i).world_from_base.translation.x > tires_x + 0.6).count();
+
+    TrackerReport {
+        tracker: tracker.name(),
+        robots: n,
+        lin_vel_error_mps: avg(|c| c.lin_vel_error_mps),
+        yaw_rate_error_radps: avg(|c| c.yaw_rate_error_radps),
+        fall_rate: avg(|c| c.fall_rate),
+        stand_drift_m,
+        box_clear_rate,
+        tire_pass_rate: passed as f32 / n as f32,
+        grid,
+    }
+}

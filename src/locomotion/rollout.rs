@@ -1,0 +1,40 @@
+//! The 50 Hz control loop under everything that walks: every control period, read the robot's state,
+//! scan and contacts, ask the tracker for joint targets, hold them for `decimation` physics steps.
+
+use super::planner::VelocityCommand;
+use super::tracker::{TrackerInput, VelocityTracker};
+use crate::sim::SimWorld;
+
+/// Physics steps per control period: 4 x 0.005 s = 50 Hz.
+pub const DECIMATION: usize = 4;
+
+/// One control period for robot `robot` of `world`: the tracker acts, then the physics steps.
+/// (With several robots in a world, call [`act`] for each, then [`step_physics`] once.)
+pub fn control_step(world: &mut SimWorld, robot: usize, tracker: &mut dyn VelocityTracker, command: VelocityCommand) {
+    act(world, robot, tracker, command);
+    step_physics(world);
+}
+
+/// The tracker's joint targets for the coming period, applied to the robot.
+pub fn act(world: &mut SimWorld, robot: usize, tracker: &mut dyn VelocityTracker, command: VelocityCommand) {
+    let state = world.state(robot);
+    let heightmap = world.heightmap(robot, None);
+    let foot_contacts = world.foot_contacts(robot);
+    let default_joint_pos_rad = *world.robots[robot].default_joint_pos();
+    let input = TrackerInput {
+        state: &state,
+        command,
+        heightmap: &heightmap,
+        foot_contacts,
+        default_joint_pos_rad: &default_joint_pos_rad,
+    };
+    let targets = tracker.act(&input);
+    world.set_targets(robot, &targets);
+}
+
+/// The physics steps of one control period.
+pub fn step_physics(world: &mut SimWorld) {
+    for _ in 0..DECIMATION {
+        world.step();
+    }
+}

@@ -1,0 +1,28 @@
+//! The velocity tracker contract: at 50 Hz, from proprioception, the command and the terrain scan, the
+//! 12 joint position targets the PD actuators track. Anything that walks can stand behind it: a learned
+//! policy, the model-based trot controller here, or a robot's own walking controller.
+
+use super::planner::VelocityCommand;
+use crate::sim::{HeightMap, NUM_FEET, NUM_JOINTS, RobotState};
+
+/// What a tracker sees each control period.
+#[derive(Debug, Clone, Copy)]
+pub struct TrackerInput<'a> {
+    pub state: &'a RobotState,
+    pub command: VelocityCommand,
+    /// The robot-centric heightmap (the simulator's `heightmap` grid).
+    pub heightmap: &'a HeightMap,
+    pub foot_contacts: [bool; NUM_FEET],
+    /// The standing joint positions, rad.
+    pub default_joint_pos_rad: &'a [f32; NUM_JOINTS],
+}
+
+/// Turns velocity commands into joint targets.
+pub trait VelocityTracker: Send {
+    /// A name for reports.
+    fn name(&self) -> String;
+    /// Forget internal state (gait phase, action history): the robot was reset.
+    fn reset(&mut self);
+    /// Joint position targets for the next control period, rad.
+    fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS];
+}

@@ -1,0 +1,224 @@
+//! A model-based trot controller behind [`VelocityTracker`]: a gait generator (diagonal pairs, 2 Hz),
+//! Raibert foot placement with velocity feedback, attitude feedback on the legs' lengths, and leg inverse
+//! kinematics from the robot model. It is the gait prior for the learned tracker and a walking controller
+//! in its own right; every figure of it comes from `lure eval tracker --tracker trot`.
+
+use super::tracker::{TrackerInput, VelocityTracker};
+use crate::geom::{Vec3, roll_pitch};
+use crate::robot::RobotModel;
+use crate::sim::{NUM_FEET, NUM_JOINTS};
+
+/// Leg phase offsets FL, FR, RL, RR, in periods: a trot.
+const PHASE: [f32; NUM_FEET] = [0.0, 0.5, 0.5, 0.0];
+
+/// Tuning of the trot controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrotParams {
+    /// Gait period, s (stance half, swing half).
+    pub period_s: f32,
+    /// Foot height below the hip joint in stance, m.
+    pub stance_depth_m: f32,
+    /// Swing foot clearance, m.
+    pub clearance_m: f32,
+    /// Raibert gain on the velocity error, s.
+    pub raibert_gain_s: f32,
+    /// Leg-length change per rad of roll or pitch times the hip's lever arm (dimensionless).
+    pub attitude_gain: f32,
+    /// Integral gain on the velocity error, 1/s: the stride grows or shrinks until the trunk moves as asked.
+    pub velocity_integral_per_s: f32,
+    /// Control period, s.
+    pub dt_s: f32,
+}
+
+impl Default for TrotParams {
+    fn default() -> Self {
+        Self {
+            period_s: 0.4,
+            stance_depth_m: 0.27,
+            clearance_m: 0.08,
+            raibert_gain_s: 0.08,
+            attitude_gain: 1.0,
+            velocity_integral_per_s: 1.5,
+            dt_s: 0.02,
+        }
+    }
+}
+
+/// One leg's geometry, from the robot model.
+#[derive(Debug, Clone, Copy)]
+struct Leg {
+    hip_in_base: Vec3,
+    /// Lateral offset of the thigh from the hip axis (signed, + left).
+    lateral_m: f32,
+    thigh_m: f32,
+    calf_m: f32,
+}
+
+/// The trot controller.
+#[derive(Debug, Clone)]
+pub struct TrotController {
+    p: TrotParams,
+    legs: [Leg; NUM_FEET],
+    time_s: f32,
+    walking: bool,
+    /// Per leg: where its foot is (stance: moving back with the ground) or lifted from (swing), hip frame.
+    foot: [Vec3; NUM_FEET],
+    lift_off: [Vec3; NUM_FEET],
+    in_swing: [bool; NUM_FEET],
+    /// Integrated forward, lateral and yaw-rate error (m/s, m/s, rad/s) added to the stride's command.
+    bias: Vec3,
+}
+
+impl TrotController {
+    pub fn new(model: &RobotModel, p: TrotParams) -> Self {
+        let legs = std::array::from_fn(|i| {
+            let (hip, thigh, calf) = (&model.joints[3 * i], &model.joints[3 * i + 1], &model.joints[3 * i + 2]);
+            let foot_offset = model.bodies[calf.child]
+                .colliders
+                .iter()
+                .find(|c| c.link == model.feet[i].1)
+                .map(|c| c.body_from_shape.translation)
+                .unwrap_or(Vec3::new(0.0, 0.0, -0.213));
+            Leg {
+                hip_in_base: hip.parent_from_joint.translation,
+                lateral_m: thigh.parent_from_joint.translation.y,
+                thigh_m: calf.parent_from_joint.translation.length(),
+                calf_m: foot_offset.length(),
+            }
+        });
+        let mut c = Self {
+            p,
+            legs,
+            time_s: 0.0,
+            walking: false,
+            foot: [Vec3::ZERO; NUM_FEET],
+            lift_off: [Vec3::ZERO; NUM_FEET],
+            in_swing: [false; NUM_FEET],
+            bias: Vec3::ZERO,
+        };
+        c.reset();
+        c
+    }
+
+    /// Joint angles (hip, thigh, calf) putting the foot at `foot` relative to the hip joint, base axes.
+    fn ik(leg: &Leg, foot: Vec3) -> [f32; 3] {
+        let (d, l1, l2) = (leg.lateral_m, leg.thigh_m, leg.calf_m);
+        let r2 = foot.y * foot.y + foot.z * foot.z;
+        let l = (r2 - d * d).max(1e-6).sqrt();
+        let q1 = foot.z.atan2(foot.y) - (-l).atan2(d);
+        // In the leg plane: x forward, z' = -l down.
+        let (x, z) = (foot.x, -l);
+        let reach = (x * x + z * z).sqrt().clamp((l1 - l2).abs() + 1e-3, l1 + l2 - 1e-3);
+        let c3 = ((reach * reach - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
+        let q3 = -c3.acos();
+        let a = (-x).atan2(-z);
+        let beta = (l2 * q3.sin()).atan2(l1 + l2 * q3.cos());
+        [crate::geom::wrap_angle(q1), a - beta, q3]
+    }
+}
+
+fn smooth(s: f32) -> f32 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * (3.0 - 2.0 * s)
+}
+
+impl VelocityTracker for TrotController {
+    fn name(&self) -> String {
+        "trot (model-based)".into()
+    }
+
+    fn reset(&mut self) {
+        self.time_s = 0.0;
+        self.walking = false;
+        self.bias = Vec3::ZERO;
+        for (i, leg) in self.legs.iter().enumerate() {
+            self.foot[i] = Vec3::new(0.0, leg.lateral_m, -self.p.stance_depth_m);
+            self.lift_off[i] = self.foot[i];
+            self.in_swing[i] = false;
+        }
+    }
+
+    fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
+        let p = self.p;
+        let cmd = input.command;
+        let s = input.state;
+        if cmd.stand && !self.walking {
+            return *input.default_joint_pos_rad;
+        }
+        self.walking = !cmd.stand || self.time_s % p.period_s > p.dt_s;
+        self.time_s += p.dt_s;
+        let (roll, pitch) = roll_pitch(s.world_from_base.rotation);
+        let v_meas = s.base_linvel_in_base();
+        let (v_cmd, w_cmd) = if cmd.stand { (0.0, 0.0) } else { (cmd.forward_mps, cmd.yaw_rate_radps) };
+        let err = Vec3::new(v_cmd - v_meas.x, -v_meas.y, w_cmd - s.base_angvel_in_base().z);
+        self.bias = (self.bias + err * (p.velocity_integral_per_s * p.dt_s)).clamp(Vec3::splat(-0.6), Vec3::splat(0.6));
+        let (v_cmd, w_cmd, v_lat) = (v_cmd + self.bias.x, w_cmd + self.bias.z, self.bias.y);
+        let t_stance = 0.5 * p.period_s;
+        let mut q = [0.0; NUM_JOINTS];
+        for (i, leg) in self.legs.iter().enumerate() {
+            let nominal = Vec3::new(0.0, leg.lateral_m, -p.stance_depth_m);
+            // Velocity of the ground under this foot, in the base frame, for the commanded motion.
+            let r = leg.hip_in_base + nominal;
+            let v_des = Vec3::new(v_cmd - w_cmd * r.y, v_lat + w_cmd * r.x, 0.0);
+            let step = v_des * t_stance;
+            let phase = (self.time_s / p.period_s + PHASE[i]).fract();
+            let mut foot;
+            if phase < 0.5 {
+                // Stance: the foot stays on the ground, i.e. moves back in the base frame with the commanded
+                // motion, starting from where the swing put it down.
+                self.in_swing[i] = false;
+                self.foot[i] -= v_des * p.dt_s;
+                self.foot[i].z = nominal.z;
+                foot = self.foot[i];
+            } else {
+                if !self.in_swing[i] {
+                    self.in_swing[i] = true;
+                    self.lift_off[i] = self.foot[i];
+                }
+                let u = (phase - 0.5) / 0.5;
+                // Raibert: land half a stride ahead of the neutral point, corrected by the velocity error.
+                let err = Vec3::new(v_meas.x - v_des.x, v_meas.y - v_des.y, 0.0);
+                let land = nominal + step * 0.5 + err * p.raibert_gain_s;
+                let lift = self.lift_off[i];
+                foot = lift + (land - lift) * smooth(u);
+                foot.z = nominal.z + p.clearance_m * (std::f32::consts::PI * u).sin();
+                self.foot[i] = Vec3::new(foot.x, foot.y, nominal.z);
+            }
+            // Level the trunk: lengthen the legs on the low side.
+            foot.z += p.attitude_gain * (roll * leg.hip_in_base.y - pitch * leg.hip_in_base.x);
+            let angles = Self::ik(leg, foot);
+            q[3 * i..3 * i + 3].copy_from_slice(&angles);
+        }
+        q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{self, RobotConfig};
+    use crate::geom::Pose;
+
+    #[test]
+    fn ik_inverts_forward_kinematics() {
+        let cfg = config::load::<RobotConfig>(None, &[]).unwrap().value;
+        let model = crate::robot::load(&cfg).unwrap();
+        let c = TrotController::new(&model, TrotParams::default());
+        for q in [[0.0, 0.9, -1.8], [0.2, 0.6, -1.4], [-0.3, 1.2, -2.2]] {
+            let mut all = [0.0; 12];
+            for leg in 0..4 {
+                all[3 * leg..3 * leg + 3].copy_from_slice(&q);
+            }
+            let poses = model.forward_kinematics(Pose::IDENTITY, &all);
+            for leg in 0..4 {
+                let (body, _) = &model.feet[leg];
+                let foot = poses[*body].transform_point(Vec3::new(0.0, 0.0, -0.213));
+                let rel = foot - c.legs[leg].hip_in_base;
+                let got = TrotController::ik(&c.legs[leg], rel);
+                for k in 0..3 {
+                    assert!((got[k] - q[k]).abs() < 1e-3, "leg {leg} {q:?}: {got:?}");
+                }
+            }
+        }
+    }
+}
