@@ -1,6 +1,6 @@
 //! What several commands share: choosing and overriding the robot, simulator and scene configs.
 
-use crate::config::{self, ConfigFile, RobotConfig, SceneConfig, SimConfig};
+use crate::config::{self, RobotConfig, SceneConfig, SimConfig};
 use crate::robot::{self, RobotModel};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -83,6 +83,5 @@ pub fn load_scene(name_or_path: &str, sets: &[String]) -> anyhow::Result<SceneCo
         anyhow::bail!("unknown scene `{name_or_path}`: give a TOML file or one of {}", known.join(", "));
     };
     let origin = format!("configs/scenes/{name_or_path}.toml (embedded default)");
-    let _ = SceneConfig::NAME;
     Ok(config::parse_str::<SceneConfig>(text, &origin, sets)?)
 }

@@ -111,6 +111,29 @@ fn run_world<T: VelocityTracker + Clone>(
     world
 }
 
+/// Share of robots that, commanded straight ahead at `speed_mps` for `seconds` through `scene`, end past
+/// `pass_x_m` without falling or failing `fails` at any control period.
+#[allow(clippy::too_many_arguments)]
+fn pass_rate<T: VelocityTracker + Clone>(
+    setup: &EvalSetup,
+    tracker: &T,
+    scene: &SceneConfig,
+    speed_mps: f32,
+    seconds: f32,
+    seed: u64,
+    pass_x_m: f32,
+    fails: impl Fn(&SimWorld, usize) -> bool,
+) -> f32 {
+    let n = setup.robots;
+    let cmd = VelocityCommand { forward_mps: speed_mps, yaw_rate_radps: 0.0, stand: false };
+    let mut bad = vec![false; n];
+    let w = run_world(setup, scene, tracker, standing_start(setup, 0.0, 0.0), cmd, seconds, false, seed, |w, i, _| {
+        bad[i] |= fallen(w, i) || fails(w, i);
+    });
+    let passed = (0..n).filter(|&i| !bad[i] && w.state(i).world_from_base.translation.x > pass_x_m).count();
+    passed as f32 / n as f32
+}
+
 fn standing_start(setup: &EvalSetup, x: f32, y: f32) -> Pose {
     Pose::from_parts(Vec3::new(x, y, setup.robot.spawn.base_height_m), Quat::IDENTITY)
 }
@@ -185,28 +208,12 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
                 obstacles: vec![ObstacleConfig::Box { position_m: [box_x, 0.0], size_m: [0.3, 3.0, h], yaw_rad: 0.0 }],
                 ..SceneConfig::default()
             };
-            let cmd = VelocityCommand { forward_mps: 0.8, yaw_rate_radps: 0.0, stand: false };
-            let mut fell = vec![false; n];
-            let w = run_world(
-                setup,
-                &scene,
-                tracker,
-                standing_start(setup, 0.0, 0.0),
-                cmd,
-                8.0,
-                false,
-                setup.seed + 200,
-                |w_, i, _| {
-                    fell[i] |= fallen(w_, i);
-                },
-            );
-            let cleared =
-                (0..n).filter(|&i| !fell[i] && w.state(i).world_from_base.translation.x > box_x + 0.5).count();
-            (format!("{h:.2}"), cleared as f32 / n as f32)
+            let rate = pass_rate(setup, tracker, &scene, 0.8, 8.0, setup.seed + 200, box_x + 0.5, |_, _| false);
+            (format!("{h:.2}"), rate)
         })
         .collect();
 
-    // Between two tires of a row across the path.
+    // Between two tires of a row across the path, without a foot on a tire.
     let tires_x = 1.5;
     let scene = SceneConfig {
         name: "tires".into(),
@@ -221,22 +228,8 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             .collect(),
         ..SceneConfig::default()
     };
-    let cmd = VelocityCommand { forward_mps: 0.6, yaw_rate_radps: 0.0, stand: false };
-    let mut bad = vec![false; n];
-    let w = run_world(
-        setup,
-        &scene,
-        tracker,
-        standing_start(setup, 0.0, 0.0),
-        cmd,
-        7.0,
-        false,
-        setup.seed + 300,
-        |w_, i, _| {
-            bad[i] |= fallen(w_, i) || w_.touches_obstacle(i);
-        },
-    );
-    let passed = (0..n).filter(|&i| !bad[i] && w.state(i).world_from_base.translation.x > tires_x + 0.6).count();
+    let tire_pass_rate =
+        pass_rate(setup, tracker, &scene, 0.6, 7.0, setup.seed + 300, tires_x + 0.6, |w, i| w.touches_obstacle(i));
 
     TrackerReport {
         tracker: tracker.name(),
@@ -246,7 +239,7 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         fall_rate: avg(|c| c.fall_rate),
         stand_drift_m,
         box_clear_rate,
-        tire_pass_rate: passed as f32 / n as f32,
+        tire_pass_rate,
         grid,
     }
 }

@@ -225,7 +225,7 @@ fn combine(a: Inertial, b: Inertial) -> Inertial {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{ConfigFile, RobotConfig};
+    use crate::config::RobotConfig;
 
     fn go2() -> RobotModel {
         let cfg = crate::config::load::<RobotConfig>(None, &[]).unwrap().value;
@@ -244,7 +244,6 @@ mod tests {
         assert!((calf.parent_from_joint.translation.z + 0.213).abs() < 1e-6);
         // The foot link is merged into the calf body.
         assert!(m.bodies[m.feet[0].0].merged_links.contains(&"FL_foot".to_string()));
-        let _ = RobotConfig::NAME;
     }
 
     #[test]
