@@ -12,6 +12,7 @@ pub mod geom;
 pub mod interaction;
 pub mod locomotion;
 pub mod log;
+pub mod nn;
 pub mod rng;
 pub mod robot;
 pub mod scene;

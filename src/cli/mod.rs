@@ -7,6 +7,7 @@ mod config;
 mod eval;
 mod inspect;
 mod sim;
+mod train;
 
 pub use common::{Setup, SetupArgs};
 
@@ -28,6 +29,9 @@ pub enum Command {
     /// Benchmarks.
     #[command(subcommand)]
     Bench(bench::Bench),
+    /// Training.
+    #[command(subcommand)]
+    Train(train::Train),
     /// Evaluation protocols.
     #[command(subcommand)]
     Eval(eval::Eval),
@@ -51,5 +55,6 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Config(c) => config::run(c),
         Command::Inspect(a) => inspect::run(a),
         Command::Eval(e) => eval::run(e),
+        Command::Train(t) => train::run(t),
     }
 }

@@ -12,11 +12,13 @@ mod planner;
 mod robot;
 mod scene;
 mod sim;
+mod tracker;
 
 pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
+pub use tracker::{PpoConfig, RewardScales, TrackerTrainConfig};
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -173,6 +175,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (SimConfig::NAME, SimConfig::DEFAULT_PATH),
     (SceneConfig::NAME, SceneConfig::DEFAULT_PATH),
     (PlannerConfig::NAME, PlannerConfig::DEFAULT_PATH),
+    (TrackerTrainConfig::NAME, TrackerTrainConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -186,6 +189,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         SimConfig::NAME => render::<SimConfig>(path, sets),
         SceneConfig::NAME => render::<SceneConfig>(path, sets),
         PlannerConfig::NAME => render::<PlannerConfig>(path, sets),
+        TrackerTrainConfig::NAME => render::<TrackerTrainConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

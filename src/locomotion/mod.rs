@@ -9,5 +9,8 @@ pub mod trot;
 
 pub use tracker::{TrackerInput, VelocityTracker};
 pub use trot::{TrotController, TrotParams};
+pub mod env;
 pub mod eval;
+pub mod obs;
+pub mod ppo;
 pub mod rollout;

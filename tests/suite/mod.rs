@@ -5,4 +5,5 @@ mod physics;
 mod robot;
 mod scene;
 mod sensing;
+mod train;
 mod util;

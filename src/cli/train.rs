@@ -1,0 +1,165 @@
+//! `lure train tracker`: trains the learned velocity tracker with PPO in the simulator, with progress,
+//! checkpoints (weights, optimiser state, history) and `--resume`.
+
+use super::SetupArgs;
+use crate::config::{self, TrackerTrainConfig};
+use crate::locomotion::env::TrackerEnv;
+use crate::locomotion::ppo::{Adam, IterStats, iterate};
+use crate::nn::ActorCritic;
+use crate::rng::Rng;
+use anyhow::Context;
+use candle_core::{Device, Tensor};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum Train {
+    /// Train the velocity tracker (PPO).
+    Tracker(TrackerArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrackerArgs {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Training config [default: configs/tracker.toml, else the embedded copy].
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a training-config value: `--tset envs=16`.
+    #[arg(long = "tset", value_name = "KEY=VALUE")]
+    pub tsets: Vec<String>,
+    /// The policy file (safetensors); `FILE.json` and `FILE.adam.safetensors` are written beside it.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Continue from the checkpoint at `--out`.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// What is written beside the weights.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainRecord {
+    pub config: TrackerTrainConfig,
+    pub iterations_done: usize,
+    pub adam_step: u64,
+    pub wall_s: f64,
+    pub cores: usize,
+    pub obs_dim: usize,
+    pub history: Vec<IterStats>,
+}
+
+/// A candle error as one line (candle appends a backtrace to some messages).
+fn brief(e: candle_core::Error) -> anyhow::Error {
+    anyhow::anyhow!("{}", e.to_string().lines().next().unwrap_or("candle error").trim())
+}
+
+fn side(path: &Path, suffix: &str) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> anyhow::Result<()> {
+    ac.varmap.save(path).map_err(brief).with_context(|| format!("writing {}", path.display()))?;
+    let mut moments: HashMap<String, Tensor> = HashMap::new();
+    for (k, t) in &adam.m {
+        moments.insert(format!("m.{k}"), t.clone());
+    }
+    for (k, t) in &adam.v {
+        moments.insert(format!("v.{k}"), t.clone());
+    }
+    let adam_path = side(path, ".adam.safetensors");
+    candle_core::safetensors::save(&moments, &adam_path)
+        .map_err(brief)
+        .with_context(|| format!("writing {}", adam_path.display()))?;
+    let json = side(path, ".json");
+    std::fs::write(&json, serde_json::to_string_pretty(record)?)
+        .with_context(|| format!("writing {}", json.display()))?;
+    Ok(())
+}
+
+pub fn run(t: Train) -> anyhow::Result<ExitCode> {
+    let Train::Tracker(a) = t;
+    let setup = a.setup.load()?;
+    let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
+    let mut env = TrackerEnv::new(&cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;
+    let mut ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).map_err(brief)?;
+    let mut adam = Adam::new(cfg.ppo.learning_rate);
+    let mut record = TrainRecord {
+        config: cfg.clone(),
+        iterations_done: 0,
+        adam_step: 0,
+        wall_s: 0.0,
+        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        obs_dim: env.obs_dim,
+        history: Vec::new(),
+    };
+    if a.resume {
+        let json = side(&a.out, ".json");
+        let text = std::fs::read_to_string(&json).with_context(|| format!("--resume: reading {}", json.display()))?;
+        record = serde_json::from_str(&text)
+            .with_context(|| format!("--resume: {} is not a training record", json.display()))?;
+        anyhow::ensure!(
+            record.obs_dim == env.obs_dim,
+            "--resume: {} was trained with {} observations, this setup has {}",
+            a.out.display(),
+            record.obs_dim,
+            env.obs_dim
+        );
+        ac.varmap
+            .load(&a.out)
+            .map_err(brief)
+            .with_context(|| format!("--resume: loading weights {}", a.out.display()))?;
+        let adam_path = side(&a.out, ".adam.safetensors");
+        let moments = candle_core::safetensors::load(&adam_path, &Device::Cpu)
+            .map_err(brief)
+            .with_context(|| format!("--resume: {}", adam_path.display()))?;
+        for (k, t) in moments {
+            if let Some(name) = k.strip_prefix("m.") {
+                adam.m.insert(name.to_string(), t);
+            } else if let Some(name) = k.strip_prefix("v.") {
+                adam.v.insert(name.to_string(), t);
+            }
+        }
+        adam.step = record.adam_step;
+        eprintln!("resuming {} at iteration {}", a.out.display(), record.iterations_done);
+    }
+    let mut rng = Rng::fork(cfg.seed, 1_000_000 + record.iterations_done as u64);
+    let t0 = Instant::now();
+    let wall_before = record.wall_s;
+    let start = record.iterations_done;
+    for it in start..cfg.iterations {
+        let ti = Instant::now();
+        let stats = iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, &mut rng, it)
+            .map_err(|e| brief(e).context("training stopped"))?;
+        let dt = ti.elapsed().as_secs_f64();
+        let steps_per_s = (cfg.envs * cfg.steps_per_iteration) as f64 / dt;
+        let done = it + 1 - start;
+        let eta = t0.elapsed().as_secs_f64() / done as f64 * (cfg.iterations - it - 1) as f64;
+        eprintln!(
+            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} | {:.0} control steps/s ({:.0} physics) ETA {:.0} s",
+            it + 1,
+            cfg.iterations,
+            stats.mean_reward,
+            stats.mean_episode_return.map_or("   -   ".into(), |r| format!("{r:+.3}")),
+            stats.value_loss,
+            stats.action_std,
+            steps_per_s,
+            steps_per_s * 4.0,
+            eta
+        );
+        record.history.push(stats);
+        record.iterations_done = it + 1;
+        record.adam_step = adam.step;
+        record.wall_s = wall_before + t0.elapsed().as_secs_f64();
+        if record.iterations_done.is_multiple_of(cfg.checkpoint_every.max(1))
+            || record.iterations_done == cfg.iterations
+        {
+            save(&a.out, &ac, &adam, &record)?;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,158 @@
+//! The learned velocity tracker's training config: environment, rewards, PPO.
+
+use super::ConfigFile;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerTrainConfig {
+    /// Seed of every draw. Default 1.
+    pub seed: u64,
+    /// Robots simulated in parallel. Default 64.
+    pub envs: usize,
+    /// Worker threads (0 = all cores). Default 0.
+    pub threads: usize,
+    /// Control steps per robot per PPO iteration (50 Hz). Default 24.
+    pub steps_per_iteration: usize,
+    /// PPO iterations. Default 1500.
+    pub iterations: usize,
+    /// Save a checkpoint every this many iterations. Default 50.
+    pub checkpoint_every: usize,
+    /// Episode length, s. Default 20.
+    pub episode_s: f32,
+    /// A new command every this many seconds. Default 10.
+    pub command_resample_s: f32,
+    /// Share of commands that are "stand". Default 0.1.
+    pub stand_probability: f32,
+    /// Joint target = default + action_scale * action, rad. Default 0.25.
+    pub action_scale: f32,
+    /// Hidden layers of actor and critic. Default [256, 128].
+    pub hidden: Vec<usize>,
+    /// Initial policy standard deviation. Default 1.0.
+    pub init_std: f32,
+    pub ppo: PpoConfig,
+    pub rewards: RewardScales,
+    /// Apply the simulator config's domain randomisation (mass, friction, motor strength, pushes). Default true.
+    pub randomize: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    /// Epochs over each rollout. Default 5.
+    pub epochs: usize,
+    /// Minibatches per epoch. Default 4.
+    pub minibatches: usize,
+    /// Discount. Default 0.99.
+    pub gamma: f32,
+    /// GAE lambda. Default 0.95.
+    pub lambda: f32,
+    /// Ratio clip. Default 0.2.
+    pub clip: f32,
+    /// Value loss weight. Default 1.0.
+    pub value_coef: f32,
+    /// Entropy bonus. Default 0.01.
+    pub entropy_coef: f32,
+    /// Gradient norm clip. Default 1.0.
+    pub max_grad_norm: f32,
+}
+
+/// Reward term weights (legged_gym's, ../shared/reference/robot-facts.md), per second of simulated time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardScales {
+    pub tracking_lin_vel: f32,
+    pub tracking_ang_vel: f32,
+    /// Width of the tracking kernels exp(-err^2 / sigma), (m/s)^2. Default 0.25.
+    pub tracking_sigma: f32,
+    pub lin_vel_z: f32,
+    pub ang_vel_xy: f32,
+    pub torques: f32,
+    pub action_rate: f32,
+    pub collision: f32,
+    pub dof_pos_limits: f32,
+    pub feet_air_time: f32,
+    /// Added once when the robot falls. Default -10.
+    pub termination: f32,
+}
+
+impl Default for TrackerTrainConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            envs: 64,
+            threads: 0,
+            steps_per_iteration: 24,
+            iterations: 1500,
+            checkpoint_every: 50,
+            episode_s: 20.0,
+            command_resample_s: 10.0,
+            stand_probability: 0.1,
+            action_scale: 0.25,
+            hidden: vec![256, 128],
+            init_std: 1.0,
+            ppo: PpoConfig::default(),
+            rewards: RewardScales::default(),
+            randomize: true,
+        }
+    }
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 1e-3,
+            epochs: 5,
+            minibatches: 4,
+            gamma: 0.99,
+            lambda: 0.95,
+            clip: 0.2,
+            value_coef: 1.0,
+            entropy_coef: 0.01,
+            max_grad_norm: 1.0,
+        }
+    }
+}
+
+impl Default for RewardScales {
+    fn default() -> Self {
+        Self {
+            tracking_lin_vel: 1.0,
+            tracking_ang_vel: 0.5,
+            tracking_sigma: 0.25,
+            lin_vel_z: -2.0,
+            ang_vel_xy: -0.05,
+            torques: -2e-4,
+            action_rate: -0.01,
+            collision: -1.0,
+            dof_pos_limits: -10.0,
+            feet_air_time: 1.0,
+            termination: -10.0,
+        }
+    }
+}
+
+impl ConfigFile for TrackerTrainConfig {
+    const NAME: &'static str = "tracker";
+    const DEFAULT_PATH: &'static str = "configs/tracker.toml";
+    const EMBEDDED: &'static str = include_str!("../../configs/tracker.toml");
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
+        if self.envs == 0 || self.steps_per_iteration == 0 {
+            return bad("envs", "envs and steps_per_iteration must be at least 1");
+        }
+        if self.ppo.minibatches == 0 || self.ppo.minibatches > self.envs * self.steps_per_iteration {
+            return bad("ppo.minibatches", "expected between 1 and envs x steps_per_iteration");
+        }
+        if self.hidden.is_empty() {
+            return bad("hidden", "expected at least one hidden layer");
+        }
+        if !(self.ppo.learning_rate > 0.0) {
+            return bad("ppo.learning_rate", "expected a positive number");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,288 @@
+//! The training environment of the learned tracker: many robots on flat ground (one world per thread),
+//! random velocity commands, legged_gym rewards, domain randomisation, resets on falls and time-outs.
+
+use super::obs::{obs_dim, observe};
+use super::planner::VelocityCommand;
+use super::rollout::DECIMATION;
+use super::tracker::TrackerInput;
+use crate::config::{RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
+use crate::geom::{Pose, Quat, tilt};
+use crate::rng::Rng;
+use crate::robot::RobotModel;
+use crate::sim::{NUM_FEET, NUM_JOINTS, PhysicalParams, PushSchedule, SimWorld, sample_params};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+struct EnvRobot {
+    rng: Rng,
+    spawn: Pose,
+    command: VelocityCommand,
+    t_s: f32,
+    next_command_s: f32,
+    last_action: [f32; NUM_JOINTS],
+    air_time_s: [f32; NUM_FEET],
+    pushes: PushSchedule,
+    episode_return: f32,
+}
+
+struct EnvWorld {
+    world: SimWorld,
+    robots: Vec<EnvRobot>,
+}
+
+/// What one step returned, per robot (in robot order).
+pub struct StepOut {
+    pub rewards: Vec<f32>,
+    pub dones: Vec<bool>,
+    /// Returns of the episodes that ended this step.
+    pub finished_returns: Vec<f32>,
+}
+
+pub struct TrackerEnv {
+    worlds: Vec<EnvWorld>,
+    cfg: TrackerTrainConfig,
+    sim: SimConfig,
+    pool: rayon::ThreadPool,
+    pub obs_dim: usize,
+    /// Observations of every robot, row-major (robots x obs_dim).
+    pub obs: Vec<f32>,
+}
+
+fn sample_command(cfg: &TrackerTrainConfig, rng: &mut Rng) -> VelocityCommand {
+    if rng.unit() < cfg.stand_probability {
+        return VelocityCommand { forward_mps: 0.0, yaw_rate_radps: 0.0, stand: true };
+    }
+    VelocityCommand {
+        forward_mps: rng.uniform(0.0, 1.0),
+        yaw_rate_radps: rng.uniform(-std::f32::consts::FRAC_PI_3, std::f32::consts::FRAC_PI_3),
+        stand: false,
+    }
+}
+
+impl TrackerEnv {
+    pub fn new(
+        cfg: &TrackerTrainConfig,
+        sim: &SimConfig,
+        robot: &RobotConfig,
+        model: Arc<RobotModel>,
+    ) -> anyhow::Result<Self> {
+        let threads =
+            if cfg.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { cfg.threads };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+        let n_worlds = threads.min(cfg.envs).max(1);
+        let scene = SceneConfig::default();
+        let mut worlds: Vec<EnvWorld> = (0..n_worlds)
+            .map(|_| EnvWorld { world: SimWorld::new(sim, robot, model.clone(), &scene), robots: Vec::new() })
+            .collect();
+        let nominal = PhysicalParams::nominal(robot);
+        for i in 0..cfg.envs {
+            let w = &mut worlds[i % n_worlds];
+            let slot = w.robots.len();
+            let spawn = w.world.spawn_pose([(slot / 8) as f32 * 4.0, (slot % 8) as f32 * 4.0]);
+            let mut rng = Rng::fork(cfg.seed, i as u64);
+            let params = if cfg.randomize { sample_params(&sim.randomization, &nominal, &mut rng) } else { nominal };
+            w.world.add_robot(spawn, params);
+            let command = sample_command(cfg, &mut rng);
+            let pushes = PushSchedule::new(&sim.randomization, 0.0, &mut rng);
+            w.robots.push(EnvRobot {
+                rng,
+                spawn,
+                command,
+                t_s: 0.0,
+                next_command_s: cfg.command_resample_s,
+                last_action: [0.0; NUM_JOINTS],
+                air_time_s: [0.0; NUM_FEET],
+                pushes,
+                episode_return: 0.0,
+            });
+        }
+        let cells = sim.heightmap.nx * sim.heightmap.ny;
+        let mut env =
+            Self { worlds, cfg: cfg.clone(), sim: sim.clone(), pool, obs_dim: obs_dim(cells), obs: Vec::new() };
+        env.obs = env.observe_all();
+        Ok(env)
+    }
+
+    pub fn envs(&self) -> usize {
+        self.cfg.envs
+    }
+
+    fn observe_all(&self) -> Vec<f32> {
+        let d = self.obs_dim;
+        let n_worlds = self.worlds.len();
+        // Per world, in parallel: the observations of its robots.
+        let per_world: Vec<Vec<f32>> = self.pool.install(|| {
+            self.worlds
+                .par_iter()
+                .map(|ew| {
+                    let mut out = Vec::with_capacity(ew.robots.len() * d);
+                    let mut buf = Vec::with_capacity(d);
+                    for (r, er) in ew.robots.iter().enumerate() {
+                        let state = ew.world.state(r);
+                        let heightmap = ew.world.heightmap(r, None);
+                        let default_q = *ew.world.robots[r].default_joint_pos();
+                        let input = TrackerInput {
+                            state: &state,
+                            command: er.command,
+                            heightmap: &heightmap,
+                            foot_contacts: ew.world.foot_contacts(r),
+                            default_joint_pos_rad: &default_q,
+                        };
+                        observe(&input, &er.last_action, &mut buf);
+                        out.extend_from_slice(&buf);
+                    }
+                    out
+                })
+                .collect()
+        });
+        let mut out = vec![0.0; self.cfg.envs * d];
+        for (wi, obs) in per_world.iter().enumerate() {
+            for (r, o) in obs.chunks(d).enumerate() {
+                let i = r * n_worlds + wi;
+                out[i * d..(i + 1) * d].copy_from_slice(o);
+            }
+        }
+        out
+    }
+
+    /// Applies `actions` (robots x 12), steps one control period, computes rewards, resets finished robots.
+    pub fn step(&mut self, actions: &[f32]) -> StepOut {
+        let n_worlds = self.worlds.len();
+        let cfg = &self.cfg;
+        let sim = &self.sim;
+        let dt = sim.dt_s * DECIMATION as f32;
+        let results: Vec<Vec<(f32, bool, Option<f32>)>> = self.pool.install(|| {
+            self.worlds
+                .par_iter_mut()
+                .enumerate()
+                .map(|(wi, ew)| {
+                    let n = ew.robots.len();
+                    for r in 0..n {
+                        let i = r * n_worlds + wi;
+                        let a = &actions[i * NUM_JOINTS..(i + 1) * NUM_JOINTS];
+                        let default_q = *ew.world.robots[r].default_joint_pos();
+                        let targets: [f32; NUM_JOINTS] =
+                            std::array::from_fn(|j| default_q[j] + cfg.action_scale * a[j].clamp(-10.0, 10.0));
+                        ew.world.set_targets(r, &targets);
+                        let now = ew.world.time_s();
+                        let er = &mut ew.robots[r];
+                        if cfg.randomize
+                            && let Some(dv) = er.pushes.poll(now, &mut er.rng)
+                        {
+                            ew.world.push(r, dv);
+                        }
+                    }
+                    let mut torque_sq = vec![0.0f32; n];
+                    for _ in 0..DECIMATION {
+                        ew.world.step();
+                        for (r, t) in torque_sq.iter_mut().enumerate() {
+                            let s = ew.world.state(r);
+                            *t += ew.world.robots[r].pd_torques(&s).iter().map(|x| x * x).sum::<f32>()
+                                / DECIMATION as f32;
+                        }
+                    }
+                    (0..n)
+                        .map(|r| {
+                            let i = r * n_worlds + wi;
+                            let a: [f32; NUM_JOINTS] = std::array::from_fn(|j| actions[i * NUM_JOINTS + j]);
+                            reward_and_reset(ew, r, &a, torque_sq[r], cfg, dt)
+                        })
+                        .collect()
+                })
+                .collect()
+        });
+        let mut out =
+            StepOut { rewards: vec![0.0; cfg.envs], dones: vec![false; cfg.envs], finished_returns: Vec::new() };
+        for (wi, rs) in results.into_iter().enumerate() {
+            for (r, (rew, done, ret)) in rs.into_iter().enumerate() {
+                let i = r * n_worlds + wi;
+                out.rewards[i] = rew;
+                out.dones[i] = done;
+                out.finished_returns.extend(ret);
+            }
+        }
+        self.obs = self.observe_all();
+        out
+    }
+}
+
+/// The reward of robot `r` for the last control period; resets it when its episode ends.
+fn reward_and_reset(
+    ew: &mut EnvWorld,
+    r: usize,
+    action: &[f32; NUM_JOINTS],
+    torque_sq: f32,
+    cfg: &TrackerTrainConfig,
+    dt: f32,
+) -> (f32, bool, Option<f32>) {
+    let k = &cfg.rewards;
+    let s = ew.world.state(r);
+    let contacts = ew.world.foot_contacts(r);
+    let collisions = ew.world.body_collisions(r) as f32;
+    let model = ew.world.robots[r].model();
+    let mut limit_excess = 0.0;
+    for (j, q) in model.joints.iter().zip(s.joint_pos_rad) {
+        let mid = 0.5 * (j.lower_rad + j.upper_rad);
+        let half = 0.45 * (j.upper_rad - j.lower_rad);
+        limit_excess += ((q - mid).abs() - half).max(0.0);
+    }
+    let er = &mut ew.robots[r];
+    let cmd = er.command;
+    let (v_cmd, w_cmd) = if cmd.stand { (0.0, 0.0) } else { (cmd.forward_mps, cmd.yaw_rate_radps) };
+    let v = s.base_linvel_in_base();
+    let w = s.base_angvel_in_base();
+    let lin_err = (v.x - v_cmd).powi(2) + v.y.powi(2);
+    let ang_err = (w.z - w_cmd).powi(2);
+    let action_rate: f32 = action.iter().zip(&er.last_action).map(|(a, b)| (a - b).powi(2)).sum();
+    let mut air = 0.0;
+    for f in 0..NUM_FEET {
+        if contacts[f] {
+            if er.air_time_s[f] > 0.0 {
+                air += er.air_time_s[f] - 0.5;
+            }
+            er.air_time_s[f] = 0.0;
+        } else {
+            er.air_time_s[f] += dt;
+        }
+    }
+    if cmd.stand || v_cmd < 0.1 {
+        air = 0.0;
+    }
+    let mut rew = k.tracking_lin_vel * (-lin_err / k.tracking_sigma).exp()
+        + k.tracking_ang_vel * (-ang_err / k.tracking_sigma).exp()
+        + k.lin_vel_z * v.z * v.z
+        + k.ang_vel_xy * (w.x * w.x + w.y * w.y)
+        + k.torques * torque_sq
+        + k.action_rate * action_rate
+        + k.collision * collisions
+        + k.dof_pos_limits * limit_excess;
+    rew = rew * dt + k.feet_air_time * air;
+    er.last_action = *action;
+    er.t_s += dt;
+    if er.t_s >= er.next_command_s {
+        er.command = sample_command(cfg, &mut er.rng);
+        er.next_command_s += cfg.command_resample_s;
+    }
+    let fell = tilt(s.world_from_base.rotation) > 1.0
+        || s.world_from_base.translation.z < 0.15
+        || !s.world_from_base.translation.is_finite();
+    if fell {
+        rew += k.termination;
+    }
+    er.episode_return += rew;
+    let timeout = er.t_s >= cfg.episode_s;
+    if fell || timeout {
+        let ret = er.episode_return;
+        let yaw = er.rng.uniform(-std::f32::consts::PI, std::f32::consts::PI);
+        let pose = Pose::from_parts(er.spawn.translation, Quat::from_rotation_z(yaw));
+        er.t_s = 0.0;
+        er.next_command_s = cfg.command_resample_s;
+        er.command = sample_command(cfg, &mut er.rng);
+        er.last_action = [0.0; NUM_JOINTS];
+        er.air_time_s = [0.0; NUM_FEET];
+        er.episode_return = 0.0;
+        ew.world.reset_robot(r, pose);
+        return (rew, true, Some(ret));
+    }
+    (rew, false, None)
+}

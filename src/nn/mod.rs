@@ -1,0 +1,60 @@
+//! Networks (candle, CPU): the actor-critic MLPs of the learned tracker, saved as safetensors.
+
+use candle_core::{DType, Device, Module, Result, Tensor, Var};
+use candle_nn::{Linear, VarBuilder, VarMap, linear};
+
+/// A multilayer perceptron with ELU between layers.
+pub struct Mlp {
+    layers: Vec<Linear>,
+}
+
+impl Mlp {
+    pub fn new(input: usize, hidden: &[usize], output: usize, vb: VarBuilder) -> Result<Self> {
+        let mut layers = Vec::new();
+        let mut width = input;
+        for (i, h) in hidden.iter().enumerate() {
+            layers.push(linear(width, *h, vb.pp(format!("l{i}")))?);
+            width = *h;
+        }
+        layers.push(linear(width, output, vb.pp("out"))?);
+        Ok(Self { layers })
+    }
+
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut x = x.clone();
+        let last = self.layers.len() - 1;
+        for (i, l) in self.layers.iter().enumerate() {
+            x = l.forward(&x)?;
+            if i < last {
+                x = x.elu(1.0)?;
+            }
+        }
+        Ok(x)
+    }
+}
+
+/// Gaussian policy and value function.
+pub struct ActorCritic {
+    pub varmap: VarMap,
+    pub actor: Mlp,
+    pub critic: Mlp,
+    pub log_std: Var,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+}
+
+impl ActorCritic {
+    pub fn new(obs_dim: usize, act_dim: usize, hidden: &[usize], init_std: f32) -> Result<Self> {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let actor = Mlp::new(obs_dim, hidden, act_dim, vb.pp("actor"))?;
+        let critic = Mlp::new(obs_dim, hidden, 1, vb.pp("critic"))?;
+        let log_std = vb.get_with_hints(act_dim, "log_std", candle_nn::Init::Const(f64::from(init_std.ln())))?;
+        let log_std = varmap
+            .all_vars()
+            .into_iter()
+            .find(|v| v.as_tensor().id() == log_std.id())
+            .ok_or_else(|| candle_core::Error::Msg("log_std variable not found".into()))?;
+        Ok(Self { varmap, actor, critic, log_std, obs_dim, act_dim })
+    }
+}

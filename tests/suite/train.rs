@@ -1,0 +1,65 @@
+//! The learned tracker's training: a seconds-long PPO run must raise the reward (the robots learn not
+//! to fall); checkpoints round-trip and bad ones are clear errors.
+
+use super::util::defaults;
+use lure::config::TrackerTrainConfig;
+use lure::locomotion::env::TrackerEnv;
+use lure::locomotion::ppo::{Adam, iterate};
+use lure::nn::ActorCritic;
+use lure::rng::Rng;
+
+fn tiny() -> TrackerTrainConfig {
+    TrackerTrainConfig {
+        envs: 16,
+        threads: 2,
+        steps_per_iteration: 24,
+        hidden: vec![64, 64],
+        init_std: 0.5,
+        randomize: false,
+        ..TrackerTrainConfig::default()
+    }
+}
+
+#[test]
+fn a_short_ppo_run_raises_the_reward() {
+    let d = defaults(&[], &[]);
+    let cfg = tiny();
+    let mut env = TrackerEnv::new(&cfg, &d.sim, &d.robot, d.model.clone()).unwrap();
+    let ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).unwrap();
+    let mut adam = Adam::new(cfg.ppo.learning_rate);
+    let mut rng = Rng::seed(3);
+    let rewards: Vec<f32> = (0..80)
+        .map(|it| {
+            iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, &mut rng, it).unwrap().mean_reward
+        })
+        .collect();
+    let first = rewards[..10].iter().sum::<f32>() / 10.0;
+    let last = rewards[70..].iter().sum::<f32>() / 10.0;
+    eprintln!("mean reward per step: first 10 iterations {first:.4}, last 10 {last:.4}");
+    // Falls cost the most at first; the policy learns to avoid them: at least a third of the deficit goes.
+    assert!(last - first > first.abs() / 3.0, "reward did not improve: {first} -> {last}");
+}
+
+#[test]
+fn checkpoints_round_trip_and_bad_ones_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.safetensors");
+    let a = ActorCritic::new(177, 12, &[32], 0.5).unwrap();
+    a.varmap.save(&path).unwrap();
+    let mut b = ActorCritic::new(177, 12, &[32], 1.0).unwrap();
+    b.varmap.load(&path).unwrap();
+    let x = candle_core::Tensor::ones((1, 177), candle_core::DType::F32, &candle_core::Device::Cpu).unwrap();
+    let (ya, yb) = (
+        a.actor.forward(&x).unwrap().to_vec2::<f32>().unwrap(),
+        b.actor.forward(&x).unwrap().to_vec2::<f32>().unwrap(),
+    );
+    assert_eq!(ya, yb);
+    assert_eq!(a.log_std.as_tensor().to_vec1::<f32>().unwrap(), b.log_std.as_tensor().to_vec1::<f32>().unwrap());
+    // Wrong shapes.
+    let mut c = ActorCritic::new(150, 12, &[32], 0.5).unwrap();
+    let e = c.varmap.load(&path).unwrap_err().to_string();
+    assert!(e.contains("shape") || e.contains("mismatch"), "{e}");
+    // Missing file.
+    let e = b.varmap.load(dir.path().join("none.safetensors")).unwrap_err().to_string();
+    assert!(!e.is_empty());
+}
