@@ -24,9 +24,12 @@ pub enum TrackerKind {
 pub struct TrackerArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
-    /// The tracker.
+    /// The tracker (ignored with --policy).
     #[arg(long, value_enum, default_value_t = TrackerKind::Trot)]
     pub tracker: TrackerKind,
+    /// A learned tracker written by `lure train tracker` (safetensors, with FILE.json beside it).
+    #[arg(long, value_name = "FILE")]
+    pub policy: Option<std::path::PathBuf>,
     /// Robots per test.
     #[arg(long, default_value_t = 20)]
     pub robots: usize,
@@ -50,8 +53,16 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         seed: a.seed,
     };
     let t0 = Instant::now();
-    let report = match a.tracker {
-        TrackerKind::Trot => {
+    let report = match (&a.policy, a.tracker) {
+        (Some(p), _) => {
+            // One network thread per robot world: see `lure train tracker`.
+            if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
+                // SAFETY: before any thread of ours or candle's exists.
+                unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
+            }
+            evaluate(&es, &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model)?)
+        }
+        (None, TrackerKind::Trot) => {
             let params = TrotParams {
                 dt_s: setup.sim_cfg.dt_s * crate::locomotion::rollout::DECIMATION as f32,
                 ..TrotParams::default()

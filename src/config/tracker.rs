@@ -24,7 +24,10 @@ pub struct TrackerTrainConfig {
     pub command_resample_s: f32,
     /// Share of commands that are "stand". Default 0.1.
     pub stand_probability: f32,
-    /// Joint target = default + action_scale * action, rad. Default 0.25.
+    /// What the policy's actions are added to: `trot` (the model-based trot controller's targets) or
+    /// `none` (the standing pose). Default none (legged_gym's); `trot` is not yet shown to learn faster.
+    pub gait_prior: GaitPrior,
+    /// Joint target = prior + action_scale * action, rad. Default 0.25.
     pub action_scale: f32,
     /// Hidden layers of actor and critic. Default [256, 128].
     pub hidden: Vec<usize>,
@@ -34,6 +37,14 @@ pub struct TrackerTrainConfig {
     pub rewards: RewardScales,
     /// Apply the simulator config's domain randomisation (mass, friction, motor strength, pushes). Default true.
     pub randomize: bool,
+}
+
+/// The gait prior of the learned tracker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GaitPrior {
+    None,
+    Trot,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,6 +101,7 @@ impl Default for TrackerTrainConfig {
             episode_s: 20.0,
             command_resample_s: 10.0,
             stand_probability: 0.1,
+            gait_prior: GaitPrior::None,
             action_scale: 0.25,
             hidden: vec![256, 128],
             init_std: 1.0,

@@ -4,8 +4,9 @@
 use super::obs::{obs_dim, observe};
 use super::planner::VelocityCommand;
 use super::rollout::DECIMATION;
-use super::tracker::TrackerInput;
-use crate::config::{RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
+use super::tracker::{TrackerInput, VelocityTracker};
+use super::trot::{TrotController, TrotParams};
+use crate::config::{GaitPrior, RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
 use crate::geom::{Pose, Quat, tilt};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
@@ -23,6 +24,9 @@ struct EnvRobot {
     air_time_s: [f32; NUM_FEET],
     pushes: PushSchedule,
     episode_return: f32,
+    prior: Option<TrotController>,
+    /// The prior's targets for the coming control period.
+    prior_targets: [f32; NUM_JOINTS],
 }
 
 struct EnvWorld {
@@ -94,6 +98,14 @@ impl TrackerEnv {
                 air_time_s: [0.0; NUM_FEET],
                 pushes,
                 episode_return: 0.0,
+                prior: match cfg.gait_prior {
+                    GaitPrior::None => None,
+                    GaitPrior::Trot => Some(TrotController::new(
+                        &model,
+                        TrotParams { dt_s: sim.dt_s * DECIMATION as f32, ..TrotParams::default() },
+                    )),
+                },
+                prior_targets: *w.world.robots[slot].default_joint_pos(),
             });
         }
         let cells = sim.heightmap.nx * sim.heightmap.ny;
@@ -107,17 +119,17 @@ impl TrackerEnv {
         self.cfg.envs
     }
 
-    fn observe_all(&self) -> Vec<f32> {
+    fn observe_all(&mut self) -> Vec<f32> {
         let d = self.obs_dim;
         let n_worlds = self.worlds.len();
-        // Per world, in parallel: the observations of its robots.
+        // Per world, in parallel: the prior's next targets and the observations of its robots.
         let per_world: Vec<Vec<f32>> = self.pool.install(|| {
             self.worlds
-                .par_iter()
+                .par_iter_mut()
                 .map(|ew| {
                     let mut out = Vec::with_capacity(ew.robots.len() * d);
                     let mut buf = Vec::with_capacity(d);
-                    for (r, er) in ew.robots.iter().enumerate() {
+                    for (r, er) in ew.robots.iter_mut().enumerate() {
                         let state = ew.world.state(r);
                         let heightmap = ew.world.heightmap(r, None);
                         let default_q = *ew.world.robots[r].default_joint_pos();
@@ -128,7 +140,11 @@ impl TrackerEnv {
                             foot_contacts: ew.world.foot_contacts(r),
                             default_joint_pos_rad: &default_q,
                         };
-                        observe(&input, &er.last_action, &mut buf);
+                        er.prior_targets = match er.prior.as_mut() {
+                            Some(p) => p.act(&input),
+                            None => default_q,
+                        };
+                        observe(&input, &er.last_action, &er.prior_targets, &mut buf);
                         out.extend_from_slice(&buf);
                     }
                     out
@@ -160,9 +176,9 @@ impl TrackerEnv {
                     for r in 0..n {
                         let i = r * n_worlds + wi;
                         let a = &actions[i * NUM_JOINTS..(i + 1) * NUM_JOINTS];
-                        let default_q = *ew.world.robots[r].default_joint_pos();
+                        let base = ew.robots[r].prior_targets;
                         let targets: [f32; NUM_JOINTS] =
-                            std::array::from_fn(|j| default_q[j] + cfg.action_scale * a[j].clamp(-10.0, 10.0));
+                            std::array::from_fn(|j| base[j] + cfg.action_scale * a[j].clamp(-10.0, 10.0));
                         ew.world.set_targets(r, &targets);
                         let now = ew.world.time_s();
                         let er = &mut ew.robots[r];
@@ -281,6 +297,9 @@ fn reward_and_reset(
         er.last_action = [0.0; NUM_JOINTS];
         er.air_time_s = [0.0; NUM_FEET];
         er.episode_return = 0.0;
+        if let Some(p) = er.prior.as_mut() {
+            p.reset();
+        }
         ew.world.reset_robot(r, pose);
         return (rew, true, Some(ret));
     }

@@ -9,7 +9,8 @@
 //! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
 //!   without a foot on a tire, upright.
 //!
-//! A robot has fallen when its trunk tilts more than 60 deg or its base drops below 0.12 m.
+//! A robot has fallen when its trunk tilts more than 60 deg or its base drops below 0.12 m; its tracking errors
+//! count until then (a robot that fell before the 2 s settling time counts the command as its error).
 
 use super::planner::VelocityCommand;
 use super::rollout::{DECIMATION, act, step_physics};
@@ -174,16 +175,17 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
                     }
                 },
             );
-            let mean = |e: &[f64]| {
-                let per: Vec<f64> =
-                    e.iter().zip(&samples).filter(|(_, s)| **s > 0).map(|(e, s)| e / f64::from(*s)).collect();
-                if per.is_empty() { f32::NAN } else { (per.iter().sum::<f64>() / per.len() as f64) as f32 }
+            // A robot that fell before the settling time tracked nothing: its error is the command itself.
+            let mean = |e: &[f64], cmd: f32| {
+                let per =
+                    e.iter().zip(&samples).map(|(e, s)| if *s > 0 { e / f64::from(*s) } else { f64::from(cmd.abs()) });
+                (per.sum::<f64>() / n as f64) as f32
             };
             GridCell {
                 speed_mps: v,
                 yaw_rate_radps: w,
-                lin_vel_error_mps: mean(&ev),
-                yaw_rate_error_radps: mean(&ew),
+                lin_vel_error_mps: mean(&ev, v),
+                yaw_rate_error_radps: mean(&ew, w),
                 fall_rate: fell.iter().filter(|f| **f).count() as f32 / n as f32,
             }
         })

@@ -12,5 +12,6 @@ pub use trot::{TrotController, TrotParams};
 pub mod env;
 pub mod eval;
 pub mod obs;
+pub mod policy;
 pub mod ppo;
 pub mod rollout;

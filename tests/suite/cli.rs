@@ -113,3 +113,37 @@ fn eval_tracker_json_has_the_contract_keys() {
     }
     assert_eq!(v["grid"].as_array().unwrap().len(), 15);
 }
+
+/// A policy written by `lure train tracker` loads in `lure eval tracker --policy`, and resumes.
+#[test]
+fn train_then_eval_a_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let policy = dir.path().join("p.safetensors");
+    let p = policy.to_str().unwrap();
+    let small = ["--tset", "envs=4", "--tset", "hidden=[32]", "--tset", "checkpoint_every=1"];
+    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2"];
+    args.extend(small);
+    let o = lure(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("iter     2/2"), "{}", stderr(&o));
+    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--resume"];
+    args.extend(small);
+    let o = lure(&args);
+    assert!(o.status.success() && stderr(&o).contains("iter     3/3"), "{}", stderr(&o));
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("p.safetensors.json")).unwrap()).unwrap();
+    assert_eq!(record["iterations_done"], 3);
+    assert_eq!(record["history"].as_array().unwrap().len(), 3);
+    let o = lure(&["eval", "tracker", "--policy", p, "--robots", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["tracker"].as_str().unwrap().starts_with("learned"));
+    assert!(v["lin_vel_error_mps"].as_f64().unwrap().is_finite());
+    // A missing policy and a wrong layout are clear errors.
+    let o = lure(&["eval", "tracker", "--policy", dir.path().join("none.safetensors").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("none.safetensors"), "{}", stderr(&o));
+    let o = lure(&["eval", "tracker", "--policy", p, "--set", "sim.heightmap.nx=5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("observations"), "{}", stderr(&o));
+}

@@ -16,6 +16,7 @@ fn tiny() -> TrackerTrainConfig {
         hidden: vec![64, 64],
         init_std: 0.5,
         randomize: false,
+        gait_prior: lure::config::GaitPrior::None,
         ..TrackerTrainConfig::default()
     }
 }

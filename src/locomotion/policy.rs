@@ -1,0 +1,115 @@
+//! The learned tracker at run time: loads a policy written by `lure train tracker` (weights, and beside
+//! them the training record with the network layout, gait prior and action scale) and acts with the
+//! policy's mean action.
+
+use super::obs::{obs_dim, observe};
+use super::rollout::DECIMATION;
+use super::tracker::{TrackerInput, VelocityTracker};
+use super::trot::{TrotController, TrotParams};
+use crate::config::{GaitPrior, SimConfig, TrackerTrainConfig};
+use crate::nn::ActorCritic;
+use crate::robot::RobotModel;
+use crate::sim::NUM_JOINTS;
+use anyhow::Context;
+use candle_core::{Device, Tensor};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A trained policy behind [`VelocityTracker`].
+#[derive(Clone)]
+pub struct PolicyTracker {
+    net: Arc<ActorCritic>,
+    cfg: TrackerTrainConfig,
+    prior: Option<TrotController>,
+    last_action: [f32; NUM_JOINTS],
+    buf: Vec<f32>,
+    name: String,
+}
+
+// The network is only read; candle tensors on the CPU are safe to share.
+unsafe impl Send for PolicyTracker {}
+unsafe impl Sync for PolicyTracker {}
+
+/// The training record beside the weights: `FILE.json`.
+pub fn record_path(policy: &Path) -> PathBuf {
+    let mut s = policy.as_os_str().to_owned();
+    s.push(".json");
+    PathBuf::from(s)
+}
+
+impl PolicyTracker {
+    /// Loads `policy` and its record; the observation layout must match this simulator config.
+    pub fn load(policy: &Path, sim: &SimConfig, model: &RobotModel) -> anyhow::Result<Self> {
+        let rec_path = record_path(policy);
+        let text =
+            std::fs::read_to_string(&rec_path).with_context(|| format!("policy record {}", rec_path.display()))?;
+        let rec: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{} is not JSON", rec_path.display()))?;
+        let cfg: TrackerTrainConfig = serde_json::from_value(rec["config"].clone())
+            .with_context(|| format!("{}: key `config` is not a tracker training config", rec_path.display()))?;
+        let trained_dim = rec["obs_dim"].as_u64().unwrap_or(0) as usize;
+        let dim = obs_dim(sim.heightmap.nx * sim.heightmap.ny);
+        anyhow::ensure!(
+            trained_dim == dim,
+            "policy {} was trained on {trained_dim} observations; this simulator config gives {dim} (heightmap grid?)",
+            policy.display()
+        );
+        let mut net =
+            ActorCritic::new(dim, NUM_JOINTS, &cfg.hidden, cfg.init_std).map_err(|e| anyhow::anyhow!("{e}"))?;
+        net.varmap.load(policy).map_err(|e| {
+            anyhow::anyhow!(
+                "loading policy {}: {}",
+                policy.display(),
+                e.to_string().lines().next().unwrap_or("").trim()
+            )
+        })?;
+        let prior = match cfg.gait_prior {
+            GaitPrior::None => None,
+            GaitPrior::Trot => Some(TrotController::new(
+                model,
+                TrotParams { dt_s: sim.dt_s * DECIMATION as f32, ..TrotParams::default() },
+            )),
+        };
+        Ok(Self {
+            net: Arc::new(net),
+            cfg,
+            prior,
+            last_action: [0.0; NUM_JOINTS],
+            buf: Vec::new(),
+            name: format!("learned ({})", policy.display()),
+        })
+    }
+}
+
+impl VelocityTracker for PolicyTracker {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn reset(&mut self) {
+        self.last_action = [0.0; NUM_JOINTS];
+        if let Some(p) = self.prior.as_mut() {
+            p.reset();
+        }
+    }
+
+    fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
+        let base = match self.prior.as_mut() {
+            Some(p) => p.act(input),
+            None => *input.default_joint_pos_rad,
+        };
+        observe(input, &self.last_action, &base, &mut self.buf);
+        let action = Tensor::from_slice(&self.buf, (1, self.buf.len()), &Device::Cpu)
+            .and_then(|x| self.net.actor.forward(&x))
+            .and_then(|y| y.flatten_all())
+            .and_then(|y| y.to_vec1::<f32>())
+            .unwrap_or_else(|_| vec![0.0; NUM_JOINTS]);
+        let mut targets = base;
+        for j in 0..NUM_JOINTS {
+            let a = action.get(j).copied().unwrap_or(0.0).clamp(-10.0, 10.0);
+            self.last_action[j] = a;
+            targets[j] += self.cfg.action_scale * a;
+        }
+        targets
+    }
+}
