@@ -63,10 +63,7 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
             evaluate(&es, &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model)?)
         }
         (None, TrackerKind::Trot) => {
-            let params = TrotParams {
-                dt_s: setup.sim_cfg.dt_s * crate::locomotion::rollout::DECIMATION as f32,
-                ..TrotParams::default()
-            };
+            let params = TrotParams::for_sim(&setup.sim_cfg);
             evaluate(&es, &TrotController::new(&setup.model, params))
         }
     };

@@ -100,10 +100,7 @@ impl TrackerEnv {
                 episode_return: 0.0,
                 prior: match cfg.gait_prior {
                     GaitPrior::None => None,
-                    GaitPrior::Trot => Some(TrotController::new(
-                        &model,
-                        TrotParams { dt_s: sim.dt_s * DECIMATION as f32, ..TrotParams::default() },
-                    )),
+                    GaitPrior::Trot => Some(TrotController::new(&model, TrotParams::for_sim(sim))),
                 },
                 prior_targets: *w.world.robots[slot].default_joint_pos(),
             });
@@ -272,16 +269,18 @@ fn reward_and_reset(
         + k.action_rate * action_rate
         + k.collision * collisions
         + k.dof_pos_limits * limit_excess;
-    rew = rew * dt + k.feet_air_time * air;
+    // Clipped, so that a robot the simulator threw cannot poison the value function.
+    rew = (rew * dt + k.feet_air_time * air).clamp(-1.0, 1.0);
     er.last_action = *action;
     er.t_s += dt;
     if er.t_s >= er.next_command_s {
         er.command = sample_command(cfg, &mut er.rng);
         er.next_command_s += cfg.command_resample_s;
     }
-    let fell = tilt(s.world_from_base.rotation) > 1.0
-        || s.world_from_base.translation.z < 0.15
-        || !s.world_from_base.translation.is_finite();
+    // A robot moving faster than any gait can (the simulator misbehaving under wild actions) ends its
+    // episode like a fall, so one broken robot cannot swamp the batch.
+    let unphysical = !(v.length() < 10.0 && w.length() < 50.0) || !s.world_from_base.translation.is_finite();
+    let fell = tilt(s.world_from_base.rotation) > 1.0 || s.world_from_base.translation.z < 0.15 || unphysical;
     if fell {
         rew += k.termination;
     }

@@ -3,7 +3,6 @@
 //! policy's mean action.
 
 use super::obs::{obs_dim, observe};
-use super::rollout::DECIMATION;
 use super::tracker::{TrackerInput, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
 use crate::config::{GaitPrior, SimConfig, TrackerTrainConfig};
@@ -65,10 +64,7 @@ impl PolicyTracker {
         })?;
         let prior = match cfg.gait_prior {
             GaitPrior::None => None,
-            GaitPrior::Trot => Some(TrotController::new(
-                model,
-                TrotParams { dt_s: sim.dt_s * DECIMATION as f32, ..TrotParams::default() },
-            )),
+            GaitPrior::Trot => Some(TrotController::new(model, TrotParams::for_sim(sim))),
         };
         Ok(Self {
             net: Arc::new(net),

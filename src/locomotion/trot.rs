@@ -44,6 +44,13 @@ impl Default for TrotParams {
     }
 }
 
+impl TrotParams {
+    /// The defaults, at the control period of `sim` (its dt times the control decimation).
+    pub fn for_sim(sim: &crate::config::SimConfig) -> Self {
+        Self { dt_s: sim.dt_s * super::rollout::DECIMATION as f32, ..Self::default() }
+    }
+}
+
 /// One leg's geometry, from the robot model.
 #[derive(Debug, Clone, Copy)]
 struct Leg {
