@@ -55,11 +55,7 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
     let report = match (&a.policy, a.tracker) {
         (Some(p), _) => {
-            // One network thread per robot world: see `lure train tracker`.
-            if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
-                // SAFETY: before any thread of ours or candle's exists.
-                unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
-            }
+            crate::nn::use_one_thread_unless_set();
             evaluate(&es, &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model)?)
         }
         (None, TrackerKind::Trot) => {

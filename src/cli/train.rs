@@ -83,12 +83,7 @@ fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> any
 
 pub fn run(t: Train) -> anyhow::Result<ExitCode> {
     let Train::Tracker(a) = t;
-    // candle's CPU thread pool spin-waits at its barriers and then fights the simulator's threads for the
-    // cores (1.5x slower on 2 cores): run the networks on one thread unless the user says otherwise.
-    if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
-        // SAFETY: called first thing in this command, before any thread of ours or candle's exists.
-        unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
-    }
+    crate::nn::use_one_thread_unless_set();
     let setup = a.setup.load()?;
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
     let mut env = TrackerEnv::new(&cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;

@@ -4,7 +4,7 @@
 use super::obs::{obs_dim, observe};
 use super::planner::VelocityCommand;
 use super::rollout::DECIMATION;
-use super::tracker::{TrackerInput, VelocityTracker};
+use super::tracker::{Sensed, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
 use crate::config::{GaitPrior, RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
 use crate::geom::{Pose, Quat, tilt};
@@ -127,16 +127,9 @@ impl TrackerEnv {
                     let mut out = Vec::with_capacity(ew.robots.len() * d);
                     let mut buf = Vec::with_capacity(d);
                     for (r, er) in ew.robots.iter_mut().enumerate() {
-                        let state = ew.world.state(r);
-                        let heightmap = ew.world.heightmap(r, None);
-                        let default_q = *ew.world.robots[r].default_joint_pos();
-                        let input = TrackerInput {
-                            state: &state,
-                            command: er.command,
-                            heightmap: &heightmap,
-                            foot_contacts: ew.world.foot_contacts(r),
-                            default_joint_pos_rad: &default_q,
-                        };
+                        let sensed = Sensed::read(&ew.world, r);
+                        let input = sensed.input(er.command);
+                        let default_q = sensed.default_joint_pos_rad;
                         er.prior_targets = match er.prior.as_mut() {
                             Some(p) => p.act(&input),
                             None => default_q,

@@ -7,7 +7,7 @@ pub use planner::{VelocityCommand, plan};
 pub mod tracker;
 pub mod trot;
 
-pub use tracker::{TrackerInput, VelocityTracker};
+pub use tracker::{Sensed, TrackerInput, VelocityTracker};
 pub use trot::{TrotController, TrotParams};
 pub mod env;
 pub mod eval;

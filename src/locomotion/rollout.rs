@@ -2,7 +2,7 @@
 //! scan and contacts, ask the tracker for joint targets, hold them for `decimation` physics steps.
 
 use super::planner::VelocityCommand;
-use super::tracker::{TrackerInput, VelocityTracker};
+use super::tracker::{Sensed, VelocityTracker};
 use crate::sim::SimWorld;
 
 /// Physics steps per control period: 4 x 0.005 s = 50 Hz.
@@ -17,17 +17,8 @@ pub fn control_step(world: &mut SimWorld, robot: usize, tracker: &mut dyn Veloci
 
 /// The tracker's joint targets for the coming period, applied to the robot.
 pub fn act(world: &mut SimWorld, robot: usize, tracker: &mut dyn VelocityTracker, command: VelocityCommand) {
-    let state = world.state(robot);
-    let heightmap = world.heightmap(robot, None);
-    let foot_contacts = world.foot_contacts(robot);
-    let default_joint_pos_rad = *world.robots[robot].default_joint_pos();
-    let input = TrackerInput {
-        state: &state,
-        command,
-        heightmap: &heightmap,
-        foot_contacts,
-        default_joint_pos_rad: &default_joint_pos_rad,
-    };
+    let sensed = Sensed::read(world, robot);
+    let input = sensed.input(command);
     let targets = tracker.act(&input);
     world.set_targets(robot, &targets);
 }

@@ -3,7 +3,7 @@
 //! policy, the model-based trot controller here, or a robot's own walking controller.
 
 use super::planner::VelocityCommand;
-use crate::sim::{HeightMap, NUM_FEET, NUM_JOINTS, RobotState};
+use crate::sim::{HeightMap, NUM_FEET, NUM_JOINTS, RobotState, SimWorld};
 
 /// What a tracker sees each control period.
 #[derive(Debug, Clone, Copy)]
@@ -15,6 +15,37 @@ pub struct TrackerInput<'a> {
     pub foot_contacts: [bool; NUM_FEET],
     /// The standing joint positions, rad.
     pub default_joint_pos_rad: &'a [f32; NUM_JOINTS],
+}
+
+/// What the simulator senses of one robot for a tracker; [`Sensed::input`] lends it with a command.
+#[derive(Debug, Clone)]
+pub struct Sensed {
+    pub state: RobotState,
+    pub heightmap: HeightMap,
+    pub foot_contacts: [bool; NUM_FEET],
+    pub default_joint_pos_rad: [f32; NUM_JOINTS],
+}
+
+impl Sensed {
+    /// Reads robot `robot` of `world`: state, the `heightmap` grid's scan, contacts.
+    pub fn read(world: &SimWorld, robot: usize) -> Self {
+        Self {
+            state: world.state(robot),
+            heightmap: world.heightmap(robot, None),
+            foot_contacts: world.foot_contacts(robot),
+            default_joint_pos_rad: *world.robots[robot].default_joint_pos(),
+        }
+    }
+
+    pub fn input(&self, command: VelocityCommand) -> TrackerInput<'_> {
+        TrackerInput {
+            state: &self.state,
+            command,
+            heightmap: &self.heightmap,
+            foot_contacts: self.foot_contacts,
+            default_joint_pos_rad: &self.default_joint_pos_rad,
+        }
+    }
 }
 
 /// Turns velocity commands into joint targets.

@@ -3,6 +3,16 @@
 use candle_core::{DType, Device, Module, Result, Tensor, Var};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 
+/// Runs candle's CPU kernels on one thread unless `CANDLE_NUM_THREADS` says otherwise: candle's pool
+/// spin-waits at its barriers and fights the simulator's threads for the cores. Call it first thing in a
+/// command, before any thread exists.
+pub fn use_one_thread_unless_set() {
+    if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
+        // SAFETY: called before this process has started any other thread (see above).
+        unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
+    }
+}
+
 /// A multilayer perceptron with ELU between layers.
 pub struct Mlp {
     layers: Vec<Linear>,

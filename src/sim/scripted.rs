@@ -25,7 +25,7 @@ pub struct RunStats {
     pub late_height_range_m: f32,
     pub late_max_tilt_deg: f32,
     #[serde(skip)]
-    late_height_min_max: (f32, f32),
+    late_height_min_max: Option<(f32, f32)>,
     /// Share of samples each foot (FL, FR, RL, RR) touched the ground.
     pub foot_contact_share: [f32; NUM_FEET],
     /// Samples with a trunk, thigh or calf collider touching the terrain.
@@ -98,14 +98,10 @@ fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats, late: bool) {
     let st = w.state(i);
     let z = st.world_from_base.translation.z;
     if late {
-        let (lo, hi) = if s.late_max_tilt_deg == 0.0 && s.late_height_min_max == (0.0, 0.0) {
-            (z, z)
-        } else {
-            s.late_height_min_max
-        };
-        s.late_height_min_max = (lo.min(z), hi.max(z));
-        s.late_height_range_m = s.late_height_min_max.1 - s.late_height_min_max.0;
-        s.late_max_tilt_deg = s.late_max_tilt_deg.max(tilt(st.world_from_base.rotation).to_degrees()).max(1e-6);
+        let (lo, hi) = s.late_height_min_max.map_or((z, z), |(lo, hi)| (lo.min(z), hi.max(z)));
+        s.late_height_min_max = Some((lo, hi));
+        s.late_height_range_m = hi - lo;
+        s.late_max_tilt_deg = s.late_max_tilt_deg.max(tilt(st.world_from_base.rotation).to_degrees());
     }
     s.samples += 1;
     s.mean_base_height_m += z;
