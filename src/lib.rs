@@ -7,11 +7,14 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
+pub mod human;
 pub mod config;
+pub mod eval;
 pub mod geom;
 pub mod interaction;
 pub mod locomotion;
 pub mod log;
+pub mod mocap;
 pub mod nn;
 pub mod rng;
 pub mod robot;

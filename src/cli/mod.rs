@@ -2,6 +2,7 @@
 //! and a `run()`.
 
 mod bench;
+mod collect;
 mod common;
 mod config;
 mod eval;
@@ -35,6 +36,8 @@ pub enum Command {
     /// Evaluation protocols.
     #[command(subcommand)]
     Eval(eval::Eval),
+    /// Record a luring session: live from NatNet motion capture and verbal commands, or synthetic.
+    Collect(collect::Args),
     /// What is in a log or a directory of logs: topics, rates, gaps, time and episodes per scenario.
     Inspect(inspect::Args),
     /// Show resolved configs.
@@ -54,6 +57,7 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Bench(b) => bench::run(b),
         Command::Config(c) => config::run(c),
         Command::Inspect(a) => inspect::run(a),
+        Command::Collect(a) => collect::run(a),
         Command::Eval(e) => eval::run(e),
         Command::Train(t) => train::run(t),
     }

@@ -61,15 +61,7 @@ impl Recorder {
 
     fn observe(&self, w: &SimWorld) {
         let t_ns = (w.time_s() * 1e9).round() as u64;
-        let s = w.state(0);
-        let msg = RobotStateMsg {
-            position_m: s.world_from_base.translation.to_array(),
-            orientation_xyzw: s.world_from_base.rotation.to_array(),
-            linear_velocity_mps: s.base_linvel_world.to_array(),
-            angular_velocity_radps: s.base_angvel_world.to_array(),
-            joint_positions_rad: s.joint_pos_rad.to_vec(),
-            joint_velocities_radps: s.joint_vel_radps.to_vec(),
-        };
+        let msg = RobotStateMsg::from(&w.state(0));
         let Ok(mut guard) = self.writer.lock() else { return };
         if let Some(writer) = guard.as_mut()
             && let Err(e) = writer.robot_state(t_ns, &msg)

@@ -141,7 +141,7 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         let done = it + 1 - start;
         let eta = t0.elapsed().as_secs_f64() / done as f64 * (cfg.iterations - it - 1) as f64;
         eprintln!(
-            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} | {:.0} control steps/s ({:.0} physics) ETA {:.0} s",
+            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} | {:.0} control steps/s ({:.0} physics; rollout {:.2} s, update {:.2} s) ETA {:.0} s",
             it + 1,
             cfg.iterations,
             stats.mean_reward,
@@ -150,6 +150,8 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
             stats.action_std,
             steps_per_s,
             steps_per_s * 4.0,
+            stats.rollout_s,
+            stats.update_s,
             eta
         );
         record.history.push(stats);

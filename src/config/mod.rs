@@ -8,12 +8,14 @@
 //! When no file is given, `configs/<name>.toml` in the current directory is used if present, otherwise the
 //! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
 
+mod mocap;
 mod planner;
 mod robot;
 mod scene;
 mod sim;
 mod tracker;
 
+pub use mocap::{BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis};
 pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
@@ -176,6 +178,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (SceneConfig::NAME, SceneConfig::DEFAULT_PATH),
     (PlannerConfig::NAME, PlannerConfig::DEFAULT_PATH),
     (TrackerTrainConfig::NAME, TrackerTrainConfig::DEFAULT_PATH),
+    (MocapConfig::NAME, MocapConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -190,6 +193,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         SceneConfig::NAME => render::<SceneConfig>(path, sets),
         PlannerConfig::NAME => render::<PlannerConfig>(path, sets),
         TrackerTrainConfig::NAME => render::<TrackerTrainConfig>(path, sets),
+        MocapConfig::NAME => render::<MocapConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

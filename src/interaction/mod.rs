@@ -3,3 +3,4 @@
 pub mod gesture;
 
 pub use gesture::{GESTURE_DIM, gesture_command};
+pub mod verbal;

@@ -9,6 +9,7 @@ pub mod trot;
 
 pub use tracker::{Sensed, TrackerInput, VelocityTracker};
 pub use trot::{TrotController, TrotParams};
+pub mod closed_loop;
 pub mod env;
 pub mod eval;
 pub mod obs;

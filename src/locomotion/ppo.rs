@@ -57,6 +57,11 @@ pub struct IterStats {
     pub value_loss: f32,
     pub surrogate: f32,
     pub action_std: f32,
+    /// Wall time of the rollout (simulation and policy inference) and of the update, s.
+    #[serde(default)]
+    pub rollout_s: f32,
+    #[serde(default)]
+    pub update_s: f32,
 }
 
 /// Samples from the Gaussian policy: (actions, log-probabilities, values) for `obs` (n x d).
@@ -95,6 +100,7 @@ pub fn iterate(
     let mut acts = Vec::with_capacity(steps * n * a_dim);
     let (mut logps, mut vals, mut rews, mut dones) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut finished = Vec::new();
+    let t_rollout = std::time::Instant::now();
     for _ in 0..steps {
         let (a, lp, v) = act(ac, &env.obs, n, rng)?;
         obs.extend_from_slice(&env.obs);
@@ -127,6 +133,8 @@ pub fn iterate(
     let std_adv = (adv.iter().map(|a| (a - mean_adv).powi(2)).sum::<f32>() / total as f32).sqrt().max(1e-6);
     let adv_n: Vec<f32> = adv.iter().map(|a| (a - mean_adv) / std_adv).collect();
 
+    let rollout_s = t_rollout.elapsed().as_secs_f32();
+    let t_update = std::time::Instant::now();
     let dev = Device::Cpu;
     let obs_t = Tensor::from_slice(&obs, (total, d), &dev)?;
     let act_t = Tensor::from_slice(&acts, (total, a_dim), &dev)?;
@@ -196,5 +204,7 @@ pub fn iterate(
         value_loss: vloss_sum / count.max(1) as f32,
         surrogate: surr_sum / count.max(1) as f32,
         action_std: log_std.iter().map(|l| l.exp()).sum::<f32>() / log_std.len() as f32,
+        rollout_s,
+        update_s: t_update.elapsed().as_secs_f32(),
     })
 }

@@ -126,3 +126,16 @@ pub struct MarkerMsg {
     pub scenario: String,
     pub episode: u32,
 }
+
+impl From<&crate::sim::RobotState> for RobotStateMsg {
+    fn from(s: &crate::sim::RobotState) -> Self {
+        Self {
+            position_m: s.world_from_base.translation.to_array(),
+            orientation_xyzw: s.world_from_base.rotation.to_array(),
+            linear_velocity_mps: s.base_linvel_world.to_array(),
+            angular_velocity_radps: s.base_angvel_world.to_array(),
+            joint_positions_rad: s.joint_pos_rad.to_vec(),
+            joint_velocities_radps: s.joint_vel_radps.to_vec(),
+        }
+    }
+}

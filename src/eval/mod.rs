@@ -1,0 +1,5 @@
+//! Evaluation of navigation: the paper's success criteria per scenario (V-C) on trajectories.
+
+pub mod success;
+
+pub use success::{Outcome, success};

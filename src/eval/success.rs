@@ -1,0 +1,212 @@
+//! The paper's success criteria (V-C), on a robot's base trajectory against a reference (the recorded
+//! rod-led trajectory, or the path the rod handler meant):
+//!
+//! - go-there, come-here, follow-me: the final position within 1 m of the reference's final position;
+//! - come-around: the robot passes the box through the lateral corridor the reference took (beside the
+//!   box, on the same side), never over it;
+//! - jump-over: within 0.2 m of the three points at -0.5, 0 and +0.5 m along the box's forward direction;
+//! - zigzag: within 0.2 m of every midpoint between consecutive tires (taken in the order the reference
+//!   visits them), the base never over a tire;
+//! - stop: the robot moves less than 0.5 m after the reference's stop time (the reference's last point).
+
+use crate::config::ObstacleConfig;
+use crate::geom::Vec3;
+
+/// A criterion's verdict and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    pub success: bool,
+    pub detail: String,
+}
+
+/// `v` on the ground plane.
+fn xy(v: Vec3) -> Vec3 {
+    Vec3::new(v.x, v.y, 0.0)
+}
+
+/// The smallest ground-plane distance from the trajectory (its points and the segments between them) to `p`.
+fn closest(traj: &[Vec3], p: Vec3) -> f32 {
+    let p = xy(p);
+    let mut best = traj.first().map_or(f32::INFINITY, |q| xy(*q).distance(p));
+    for w in traj.windows(2) {
+        let (a, b) = (xy(w[0]), xy(w[1]));
+        let d = b - a;
+        let t = if d.length_squared() > 1e-12 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        best = best.min((a + d * t).distance(p));
+    }
+    best
+}
+
+/// The box a scenario is about: the first non-distractor box.
+fn the_box(obstacles: &[(ObstacleConfig, bool)]) -> Option<([f32; 2], [f32; 3], f32)> {
+    obstacles.iter().find_map(|(o, distractor)| match o {
+        ObstacleConfig::Box { position_m, size_m, yaw_rad } if !distractor => Some((*position_m, *size_m, *yaw_rad)),
+        _ => None,
+    })
+}
+
+/// A point in the box's frame (x along its depth, y along its width).
+fn in_box(p: Vec3, center: [f32; 2], yaw: f32) -> (f32, f32) {
+    let (dx, dy) = (p.x - center[0], p.y - center[1]);
+    let (s, c) = yaw.sin_cos();
+    (c * dx + s * dy, -s * dx + c * dy)
+}
+
+/// Where (box-frame lateral offset) a trajectory crosses the box's mid-plane, and in which direction.
+fn crossing(traj: &[Vec3], center: [f32; 2], yaw: f32) -> Option<(f32, f32)> {
+    traj.windows(2).find_map(|w| {
+        let (a, b) = (in_box(w[0], center, yaw), in_box(w[1], center, yaw));
+        if (a.0 < 0.0) != (b.0 < 0.0) {
+            let t = a.0 / (a.0 - b.0);
+            Some((a.1 + t * (b.1 - a.1), (b.0 - a.0).signum()))
+        } else {
+            None
+        }
+    })
+}
+
+/// Judges `traj` in `scenario` against `reference`. `obstacles` carry their distractor flag.
+pub fn success(scenario: &str, obstacles: &[(ObstacleConfig, bool)], reference: &[Vec3], traj: &[Vec3]) -> Outcome {
+    let out = |success: bool, detail: String| Outcome { success, detail };
+    let (Some(last), Some(ref_last)) = (traj.last(), reference.last()) else {
+        return out(false, "empty trajectory".into());
+    };
+    match scenario {
+        "go-there" | "come-here" | "follow-me" => {
+            let d = xy(*last).distance(xy(*ref_last));
+            out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"))
+        }
+        "stop" => {
+            let d = xy(*last).distance(xy(*ref_last));
+            out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"))
+        }
+        "come-around" => {
+            let Some((c, size, yaw)) = the_box(obstacles) else { return out(false, "no box in the scene".into()) };
+            let Some((ref_y, _)) = crossing(reference, c, yaw) else {
+                return out(false, "the reference never passes the box".into());
+            };
+            let Some((y, _)) = crossing(traj, c, yaw) else { return out(false, "never passed the box".into()) };
+            let half = 0.5 * size[1];
+            let ok = y.signum() == ref_y.signum() && y.abs() >= half;
+            let side = |v: f32| if v > 0.0 { "left (+y)" } else { "right (-y)" };
+            out(ok, format!("passed at {y:+.2} m ({}), reference {} of a {:.2} m wide box", side(y), side(ref_y), size[1]))
+        }
+        "jump-over" => {
+            let Some((c, _, yaw)) = the_box(obstacles) else { return out(false, "no box in the scene".into()) };
+            // Forward: the direction the reference crosses the box in.
+            let dir = crossing(reference, c, yaw).map_or(1.0, |(_, d)| d);
+            let (s, co) = yaw.sin_cos();
+            let dists: Vec<f32> = [-0.5f32, 0.0, 0.5]
+                .iter()
+                .map(|k| {
+                    let along = k * dir;
+                    closest(traj, Vec3::new(c[0] + co * along, c[1] + s * along, 0.0))
+                })
+                .collect();
+            let ok = dists.iter().all(|d| *d <= 0.2);
+            out(ok, format!("distances to the points at -0.5, 0, +0.5 m: {dists:.2?} (<= 0.2 m)"))
+        }
+        "zigzag" => {
+            let tires: Vec<(f32, f32, f32)> = obstacles
+                .iter()
+                .filter_map(|(o, distractor)| match o {
+                    ObstacleConfig::Tire { position_m, outer_radius_m, .. } if !distractor => {
+                        Some((position_m[0], position_m[1], *outer_radius_m))
+                    }
+                    _ => None,
+                })
+                .collect();
+            if tires.len() < 2 {
+                return out(false, "fewer than two tires in the scene".into());
+            }
+            // Consecutive tires: ordered along the row (its longest extent).
+            let mut order = tires.clone();
+            let span = |f: fn(&(f32, f32, f32)) -> f32| {
+                let v = tires.iter().map(f);
+                v.clone().fold(f32::MIN, f32::max) - v.fold(f32::MAX, f32::min)
+            };
+            let (ex, ey) = (span(|t| t.0), span(|t| t.1));
+            if ex >= ey { order.sort_by(|a, b| a.0.total_cmp(&b.0)) } else { order.sort_by(|a, b| a.1.total_cmp(&b.1)) }
+            let dists: Vec<f32> = order
+                .windows(2)
+                .map(|w| closest(traj, Vec3::new(0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1), 0.0)))
+                .collect();
+            let over_tire = traj.iter().any(|p| tires.iter().any(|t| (p.x - t.0).hypot(p.y - t.1) < t.2));
+            let ok = dists.iter().all(|d| *d <= 0.2) && !over_tire;
+            out(
+                ok,
+                format!(
+                    "distances to the midpoints {dists:.2?} (<= 0.2 m){}",
+                    if over_tire { ", base over a tire" } else { "" }
+                ),
+            )
+        }
+        other => out(false, format!("unknown scenario `{other}`")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(a: [f32; 2], b: [f32; 2], n: usize) -> Vec<Vec3> {
+        (0..=n)
+            .map(|k| {
+                let t = k as f32 / n as f32;
+                Vec3::new(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), 0.3)
+            })
+            .collect()
+    }
+
+    fn boxed() -> Vec<(ObstacleConfig, bool)> {
+        vec![(ObstacleConfig::Box { position_m: [2.0, 0.0], size_m: [0.3, 1.0, 0.2], yaw_rad: 0.0 }, false)]
+    }
+
+    #[test]
+    fn final_position_within_one_metre() {
+        let reference = line([0.0, 0.0], [3.0, 0.0], 10);
+        assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10)).success);
+        assert!(!success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10)).success);
+    }
+
+    #[test]
+    fn come_around_needs_the_reference_side() {
+        let left = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
+        let right = [line([0.0, 0.0], [2.0, -0.9], 10), line([2.0, -0.9], [4.0, 0.0], 10)].concat();
+        let over = line([0.0, 0.0], [4.0, 0.0], 20);
+        assert!(success("come-around", &boxed(), &left, &left).success);
+        assert!(!success("come-around", &boxed(), &left, &right).success);
+        assert!(!success("come-around", &boxed(), &left, &over).success);
+    }
+
+    #[test]
+    fn jump_over_passes_three_points() {
+        let over = line([0.0, 0.1], [4.0, 0.1], 40);
+        let around = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
+        assert!(success("jump-over", &boxed(), &over, &over).success);
+        assert!(!success("jump-over", &boxed(), &over, &around).success);
+        // Stopping in front of the box misses the far points.
+        assert!(!success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10)).success);
+    }
+
+    #[test]
+    fn zigzag_through_midpoints_not_over_tires() {
+        let tire = |x: f32| {
+            (ObstacleConfig::Tire { position_m: [x, 0.0], outer_radius_m: 0.3, width_m: 0.12, height_m: 0.2 }, false)
+        };
+        let tires = vec![tire(2.0), tire(3.4), tire(4.8)];
+        let weave: Vec<Vec3> = [
+            line([0.0, 0.0], [2.0, -0.6], 10),
+            line([2.0, -0.6], [2.7, 0.0], 10),
+            line([2.7, 0.0], [3.4, 0.6], 10),
+            line([3.4, 0.6], [4.1, 0.0], 10),
+            line([4.1, 0.0], [4.8, -0.6], 10),
+        ]
+        .concat();
+        assert!(success("zigzag", &tires, &weave, &weave).success);
+        // Straight along the row: through the midpoints, but over the tires.
+        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50)).success);
+        // Beside the row: misses the midpoints.
+        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50)).success);
+    }
+}
