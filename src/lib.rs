@@ -7,10 +7,10 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
-pub mod human;
 pub mod config;
 pub mod eval;
 pub mod geom;
+pub mod human;
 pub mod interaction;
 pub mod locomotion;
 pub mod log;

@@ -64,6 +64,12 @@ pub struct Args {
     /// Synthetic: episodes per scenario.
     #[arg(long, default_value_t = 4)]
     pub episodes: usize,
+    /// Synthetic: tries per episode; a failed demonstration is re-done with a new layout.
+    #[arg(long, default_value_t = 6)]
+    pub tries: usize,
+    /// Synthetic: keep an episode's last try even when it failed its scenario's criterion.
+    #[arg(long)]
+    pub keep_failed: bool,
     /// Synthetic: seed of the layouts and the person's variability.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -117,29 +123,53 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     let mut total_s = 0.0;
     let mut ok = 0;
     let mut n = 0;
+    let mut failed_tries = 0;
     for scenario in &scenarios {
         for k in 0..a.episodes {
-            let path = if single_file { a.out.clone() } else { a.out.join(format!("s{}-{scenario}-{k:03}.mcap", a.subject)) };
-            let seed = a.seed.wrapping_mul(1_000_003).wrapping_add(human::scenario_index(scenario) as u64 * 10_007 + k as u64);
-            let report = human::record_episode(
-                &human::EpisodeSetup { setup: &setup, planner: &planner, scenario, subject: &a.subject, style: &style, seed },
-                &path,
-            )
-            .with_context(|| format!("recording {}", path.display()))?;
-            total_s += report.duration_s;
-            n += 1;
-            ok += usize::from(report.success);
-            eprintln!(
-                "{} {scenario:<12} episode {k:>3}: {:5.1} s, {} ({})",
-                path.display(),
-                report.duration_s,
-                if report.success { "success" } else { "FAILED" },
-                report.detail
-            );
+            let path =
+                if single_file { a.out.clone() } else { a.out.join(format!("s{}-{scenario}-{k:03}.mcap", a.subject)) };
+            // As at a real session, a demonstration that went wrong is done again (a new layout), up to
+            // `--tries` times; with --keep-failed the last try is kept whatever happened.
+            for attempt in 0..a.tries.max(1) {
+                let seed = a
+                    .seed
+                    .wrapping_mul(1_000_003)
+                    .wrapping_add(human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64);
+                let episode = human::EpisodeSetup {
+                    setup: &setup,
+                    planner: &planner,
+                    scenario,
+                    subject: &a.subject,
+                    style: &style,
+                    seed,
+                };
+                let report =
+                    human::record_episode(&episode, &path).with_context(|| format!("recording {}", path.display()))?;
+                let last = attempt + 1 == a.tries.max(1);
+                eprintln!(
+                    "{} {scenario:<12} episode {k:>3} try {}: {:5.1} s, {} ({})",
+                    path.display(),
+                    attempt + 1,
+                    report.duration_s,
+                    if report.success { "success" } else { "failed" },
+                    report.detail
+                );
+                if report.success || (last && a.keep_failed) {
+                    total_s += report.duration_s;
+                    n += 1;
+                    ok += usize::from(report.success);
+                    break;
+                }
+                failed_tries += 1;
+                if last {
+                    std::fs::remove_file(&path).with_context(|| format!("removing failed {}", path.display()))?;
+                    eprintln!("{} dropped: no successful demonstration in {} tries", path.display(), a.tries);
+                }
+            }
         }
     }
     eprintln!(
-        "{n} episodes, {:.1} min of demonstrations, {ok}/{n} meet their scenario's success criterion; {:.1} s",
+        "{n} episodes kept, {:.1} min of demonstrations, {ok}/{n} meet their scenario's success criterion ({failed_tries} failed tries re-done); {:.1} s",
         total_s / 60.0,
         t0.elapsed().as_secs_f64()
     );
@@ -276,7 +306,8 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
         }
         let now = Instant::now();
         if let Some(loop_) = sim.as_mut() {
-            let goal = latest.as_ref().and_then(|r| r.rod.as_ref()).filter(|r| r.tracked).map(|r| Vec3::from_array(r.goal_m));
+            let goal =
+                latest.as_ref().and_then(|r| r.rod.as_ref()).filter(|r| r.tracked).map(|r| Vec3::from_array(r.goal_m));
             let mut rod = LiveRod(goal);
             // Real time: one navigation period per 0.1 s of wall clock.
             while next_sim <= now {
@@ -298,7 +329,9 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
                     writer.rod(t_ns, rod)?;
                 }
                 let msg = ObstaclesMsg { obstacles: r.obstacles.clone() };
-                if !msg.obstacles.is_empty() && logged_obstacles.as_ref().is_none_or(|o| moved(o, &msg, cfg.obstacle_move_m)) {
+                if !msg.obstacles.is_empty()
+                    && logged_obstacles.as_ref().is_none_or(|o| moved(o, &msg, cfg.obstacle_move_m))
+                {
                     writer.obstacles(t_ns, &msg)?;
                     logged_obstacles = Some(msg);
                 }
@@ -333,9 +366,10 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
         if now >= next_status {
             next_status += Duration::from_secs(1);
             let s = source.stats();
-            let last = status.last_command.as_ref().map_or("-".to_string(), |(at, t)| {
-                format!("\"{t}\" ({:.1} s ago)", at.elapsed().as_secs_f32())
-            });
+            let last = status
+                .last_command
+                .as_ref()
+                .map_or("-".to_string(), |(at, t)| format!("\"{t}\" ({:.1} s ago)", at.elapsed().as_secs_f32()));
             let line = format!(
                 "{:6.1} s | mocap {:5.1} Hz | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} verbal-bad {}",
                 (now - start).as_secs_f32(),

@@ -72,9 +72,18 @@ pub struct BodyMapping {
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ObstacleShape {
     /// `size_m` = [depth along the body's x, width along its y, height], m.
-    Box { size_m: [f32; 3] },
-    Cylinder { radius_m: f32, height_m: f32 },
-    Tire { outer_radius_m: f32, width_m: f32, height_m: f32 },
+    Box {
+        size_m: [f32; 3],
+    },
+    Cylinder {
+        radius_m: f32,
+        height_m: f32,
+    },
+    Tire {
+        outer_radius_m: f32,
+        width_m: f32,
+        height_m: f32,
+    },
 }
 
 /// A tracked obstacle.

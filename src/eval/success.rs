@@ -89,7 +89,10 @@ pub fn success(scenario: &str, obstacles: &[(ObstacleConfig, bool)], reference: 
             let half = 0.5 * size[1];
             let ok = y.signum() == ref_y.signum() && y.abs() >= half;
             let side = |v: f32| if v > 0.0 { "left (+y)" } else { "right (-y)" };
-            out(ok, format!("passed at {y:+.2} m ({}), reference {} of a {:.2} m wide box", side(y), side(ref_y), size[1]))
+            out(
+                ok,
+                format!("passed at {y:+.2} m ({}), reference {} of a {:.2} m wide box", side(y), side(ref_y), size[1]),
+            )
         }
         "jump-over" => {
             let Some((c, _, yaw)) = the_box(obstacles) else { return out(false, "no box in the scene".into()) };
@@ -126,7 +129,11 @@ pub fn success(scenario: &str, obstacles: &[(ObstacleConfig, bool)], reference: 
                 v.clone().fold(f32::MIN, f32::max) - v.fold(f32::MAX, f32::min)
             };
             let (ex, ey) = (span(|t| t.0), span(|t| t.1));
-            if ex >= ey { order.sort_by(|a, b| a.0.total_cmp(&b.0)) } else { order.sort_by(|a, b| a.1.total_cmp(&b.1)) }
+            if ex >= ey {
+                order.sort_by(|a, b| a.0.total_cmp(&b.0))
+            } else {
+                order.sort_by(|a, b| a.1.total_cmp(&b.1))
+            }
             let dists: Vec<f32> = order
                 .windows(2)
                 .map(|w| closest(traj, Vec3::new(0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1), 0.0)))

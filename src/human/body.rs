@@ -59,13 +59,18 @@ pub fn keypoints(position: Vec3, yaw: f32, gesture: Gesture, t_s: f32, ramp: f32
     let a = style.amplitude.clamp(0.3, 1.5) * ramp.clamp(0.0, 1.0);
     let wave = (TAU * style.wave_hz * t_s).sin();
     let height = style.height_scale;
-    let shoulder = |side: f32| position + world_from_person * Vec3::new(0.0, HALF_SHOULDERS * side, 0.0) * height
-        + Vec3::new(0.0, 0.0, SHOULDER_Z * height);
+    let shoulder = |side: f32| {
+        position
+            + world_from_person * Vec3::new(0.0, HALF_SHOULDERS * side, 0.0) * height
+            + Vec3::new(0.0, 0.0, SHOULDER_Z * height)
+    };
     let arm_for = |side: f32| -> Arm {
         let is_dom = side == dom;
         match gesture {
             Gesture::Neutral => neutral(side),
-            Gesture::BothArmsUp => blend(side, (n(Vec3::new(0.35, 0.35 * side, 0.9)), n(Vec3::new(0.2, 0.1 * side, 1.0))), a),
+            Gesture::BothArmsUp => {
+                blend(side, (n(Vec3::new(0.35, 0.35 * side, 0.9)), n(Vec3::new(0.2, 0.1 * side, 1.0))), a)
+            }
             Gesture::Point(target) => {
                 if is_dom {
                     let d = n(to_person(target - shoulder(side)));

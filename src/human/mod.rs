@@ -81,7 +81,9 @@ impl Style {
                 phrases: ["stop", "go there", "come over here", "follow me", "go around", "jump over", "zigzag"],
             },
             other => {
-                let h = other.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+                let h = other
+                    .bytes()
+                    .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
                 let mut rng = crate::rng::Rng::seed(h);
                 Style {
                     dominant_side: if rng.unit() < 0.85 { -1.0 } else { 1.0 },

@@ -1,8 +1,8 @@
 //! One synthetic episode: a layout for the scenario, the person's timeline (gesture, command, waiting for
 //! the robot, "stop"), the rod handler leading the robot along the scenario's path, and the recording.
 
-use super::body::{Gesture, keypoints};
 use super::Style;
+use super::body::{Gesture, keypoints};
 use crate::cli::Setup;
 use crate::config::{ObstacleConfig, PlannerConfig, SceneConfig};
 use crate::eval::success;
@@ -106,7 +106,12 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let x0 = rng.uniform(1.8, 2.2);
             let xs: Vec<f32> = (0..3).map(|k| x0 + k as f32 * spacing).collect();
             for x in &xs {
-                obstacles.push(ObstacleConfig::Tire { position_m: [*x, 0.0], outer_radius_m: 0.3, width_m: 0.12, height_m: 0.2 });
+                obstacles.push(ObstacleConfig::Tire {
+                    position_m: [*x, 0.0],
+                    outer_radius_m: 0.3,
+                    width_m: 0.12,
+                    height_m: 0.2,
+                });
             }
             let mut path = vec![p(0.0, 0.0)];
             for (k, x) in xs.iter().enumerate() {
@@ -238,7 +243,11 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let setup = s.setup;
     let plan = plan(s.scenario, &mut rng, setup.robot_cfg.spawn.base_height_m);
     let style = s.style;
-    let terrain = SceneConfig { name: format!("synthetic {}", s.scenario), obstacles: plan.obstacles.clone(), ..SceneConfig::default() };
+    let terrain = SceneConfig {
+        name: format!("synthetic {}", s.scenario),
+        obstacles: plan.obstacles.clone(),
+        ..SceneConfig::default()
+    };
     let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &terrain);
     world.add_robot(plan.robot_start, PhysicalParams::nominal(&setup.robot_cfg));
     let tracker = TrotController::new(&setup.model, TrotParams::for_sim(&setup.sim_cfg));
@@ -256,7 +265,12 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     };
     let mut w = LogWriter::create(path, &info, 0, WriterOptions::default())?;
     let obstacles = ObstaclesMsg {
-        obstacles: plan.obstacles.iter().enumerate().map(|(i, o)| ObstacleMsg { id: i as u32, distractor: false, shape: o.clone() }).collect(),
+        obstacles: plan
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ObstacleMsg { id: i as u32, distractor: false, shape: o.clone() })
+            .collect(),
     };
     w.obstacles(0, &obstacles)?;
     w.marker(0, &MarkerMsg { kind: MarkerKind::ScenarioStart, scenario: s.scenario.to_string(), episode: 0 })?;
@@ -265,7 +279,13 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let t_gesture = rng.uniform(0.6, 1.4);
     let say = |w: &mut LogWriter, start: f32, text: &str| -> anyhow::Result<f32> {
         let end = start + style.speech_s * (text.split_whitespace().count() as f32 / 2.0).clamp(0.6, 1.5);
-        let v = VerbalMsg { text: text.into(), start_ns: ns(start), end_ns: ns(end), source: VerbalSource::Synthetic, confidence: 1.0 };
+        let v = VerbalMsg {
+            text: text.into(),
+            start_ns: ns(start),
+            end_ns: ns(end),
+            source: VerbalSource::Synthetic,
+            confidence: 1.0,
+        };
         w.verbal(ns(end), &v)?;
         Ok(end)
     };

@@ -22,7 +22,9 @@ impl std::str::FromStr for VerbalSpec {
             "stdin" | "-" => Ok(Self::Stdin),
             "none" => Ok(Self::None),
             _ => {
-                let addr = s.strip_prefix("udp://").ok_or_else(|| format!("`{s}`: expected stdin, none or udp://ADDR:PORT"))?;
+                let addr = s
+                    .strip_prefix("udp://")
+                    .ok_or_else(|| format!("`{s}`: expected stdin, none or udp://ADDR:PORT"))?;
                 let a = addr
                     .to_socket_addrs()
                     .map_err(|e| format!("`{s}`: {e}"))?

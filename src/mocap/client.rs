@@ -29,8 +29,11 @@ pub fn parse_url(url: &str) -> Result<SocketAddr, MocapError> {
     if rest.is_empty() {
         return Err(bad("no host"));
     }
-    let with_port =
-        if rest.rsplit_once(':').is_some_and(|(_, p)| p.parse::<u16>().is_ok()) { rest.to_string() } else { format!("{rest}:{}", natnet::COMMAND_PORT) };
+    let with_port = if rest.rsplit_once(':').is_some_and(|(_, p)| p.parse::<u16>().is_ok()) {
+        rest.to_string()
+    } else {
+        format!("{rest}:{}", natnet::COMMAND_PORT)
+    };
     with_port
         .to_socket_addrs()
         .map_err(|e| bad(&format!("cannot resolve: {e}")))?
@@ -93,7 +96,11 @@ impl NatNetClient {
             let mut next_send = Instant::now();
             loop {
                 if Instant::now() >= deadline {
-                    return Err(MocapError::Timeout { addr: addr.clone(), seconds: cfg.connect_timeout_s, waiting_for });
+                    return Err(MocapError::Timeout {
+                        addr: addr.clone(),
+                        seconds: cfg.connect_timeout_s,
+                        waiting_for,
+                    });
                 }
                 if Instant::now() >= next_send {
                     send(request)?;
@@ -101,7 +108,9 @@ impl NatNetClient {
                 }
                 let n = match command.recv_from(&mut buf) {
                     Ok((n, _)) => n,
-                    Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => continue,
+                    Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                        continue;
+                    }
                     // Windows-style "connection reset" on ICMP port unreachable: the server is not up yet.
                     Err(_) => continue,
                 };
@@ -119,9 +128,7 @@ impl NatNetClient {
             Packet::ServerInfo(info) => info,
             _ => return Err(MocapError::Timeout { addr, seconds: cfg.connect_timeout_s, waiting_for: "SERVERINFO" }),
         };
-        info.natnet_version
-            .check_supported()
-            .map_err(|source| MocapError::Protocol { addr: addr.clone(), source })?;
+        info.natnet_version.check_supported().map_err(|source| MocapError::Protocol { addr: addr.clone(), source })?;
         let model = match ask(&encode::request(natnet::REQUEST_MODELDEF, ""), "MODELDEF", info.natnet_version)? {
             Packet::ModelDef(m) => m,
             _ => return Err(MocapError::Timeout { addr, seconds: cfg.connect_timeout_s, waiting_for: "MODELDEF" }),

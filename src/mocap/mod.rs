@@ -114,8 +114,7 @@ impl Mapper {
     pub fn frame(&self, f: &FrameOfData) -> MocapFrame {
         let r = axes(self.up.unwrap_or(UpAxis::Y));
         let to_world = |p: Pose| Pose::from_parts(r * p.translation, r * p.rotation * r.inverse());
-        let mut out =
-            MocapFrame { frame_number: f.frame_number, timestamp_s: f.timestamp_s, ..MocapFrame::default() };
+        let mut out = MocapFrame { frame_number: f.frame_number, timestamp_s: f.timestamp_s, ..MocapFrame::default() };
         for b in &f.rigid_bodies {
             let name = self.rigid_bodies.get(&b.id).cloned().unwrap_or_else(|| format!("id{}", b.id));
             out.rigid_bodies.insert(name, Body { world_from_body: to_world(raw_pose(b)), tracked: b.tracked });
@@ -142,7 +141,8 @@ impl Mapper {
                         parent = defs.get(&parent).map_or(0, |d| d.1);
                     }
                 }
-                let bone_name = defs.and_then(|d| d.get(bone_id)).map_or_else(|| format!("bone{bone_id}"), |d| d.0.clone());
+                let bone_name =
+                    defs.and_then(|d| d.get(bone_id)).map_or_else(|| format!("bone{bone_id}"), |d| d.0.clone());
                 bones.insert(bone_name, Body { world_from_body: to_world(pose), tracked });
             }
             out.skeletons.insert(name, bones);
@@ -216,7 +216,8 @@ pub fn roles(frame: &MocapFrame, cfg: &MocapConfig) -> Roles {
         }
     }
     let h = &cfg.human;
-    let skeleton = if h.skeleton.is_empty() { frame.skeletons.values().next() } else { frame.skeletons.get(&h.skeleton) };
+    let skeleton =
+        if h.skeleton.is_empty() { frame.skeletons.values().next() } else { frame.skeletons.get(&h.skeleton) };
     let human = match skeleton {
         Some(bones) => {
             let mut ok = true;
@@ -239,7 +240,11 @@ pub fn roles(frame: &MocapFrame, cfg: &MocapConfig) -> Roles {
             let d = Vec3::from_array(ls) - Vec3::from_array(rs);
             let yaw_rad = (-d.x).atan2(d.y);
             let name = if h.skeleton.is_empty() { "skeleton".to_string() } else { h.skeleton.clone() };
-            if ok { tracked.push(name) } else { lost.push(name) }
+            if ok {
+                tracked.push(name)
+            } else {
+                lost.push(name)
+            }
             Some(HumanMsg {
                 left_shoulder_m: ls,
                 left_elbow_m: le,

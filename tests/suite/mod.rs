@@ -1,6 +1,8 @@
 mod cli;
+mod collect;
 mod config;
 mod log;
+mod mocap;
 mod physics;
 mod robot;
 mod scene;

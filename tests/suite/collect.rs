@@ -1,0 +1,46 @@
+//! Synthetic luring sessions: every scenario's rod-led robot meets its own success criterion, and the
+//! recorded episode reconstructs as one episode of that scenario.
+
+use super::util::repo;
+use std::process::Command;
+
+#[test]
+fn synthetic_episodes_meet_their_scenarios_criteria() {
+    let dir = tempfile::tempdir().unwrap();
+    // jump-over needs a tracker that climbs a box: the model-based trot stand-in cannot yet (issue 3),
+    // so its demonstrations fail their criterion and are re-done or dropped; see the README.
+    for scenario in ["stop", "go-there", "come-here", "follow-me", "come-around", "zigzag"] {
+        let out = dir.path().join(format!("{scenario}.mcap"));
+        let o = Command::new(env!("CARGO_BIN_EXE_lure"))
+            .args([
+                "collect",
+                "--synthetic",
+                "--scenario",
+                scenario,
+                "--episodes",
+                "1",
+                "--tries",
+                "3",
+                "--subject",
+                "2",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .current_dir(repo())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{scenario}: {err}");
+        assert!(err.contains("1/1 meet"), "{scenario}: {err}");
+        let s = lure::log::read_session(&out).unwrap();
+        let scene = lure::scene::reconstruct(&s);
+        assert_eq!(scene.episodes.len(), 1, "{scenario}");
+        let e = &scene.episodes[0];
+        assert_eq!(e.scenario, scenario);
+        assert!(e.commands.last().is_some_and(|(_, t)| lure::scene::is_stop(t)), "{scenario}: {:?}", e.commands);
+        // 10 Hz keypoints and goals.
+        let hz = e.gestures.len() as f64 / e.duration_s();
+        assert!((9.0..=11.5).contains(&hz), "{scenario}: {hz} Hz");
+        assert!(!e.goals.is_empty());
+    }
+}
