@@ -33,10 +33,10 @@ pub struct TrotParams {
 impl Default for TrotParams {
     fn default() -> Self {
         Self {
-            period_s: 0.4,
-            stance_depth_m: 0.27,
-            clearance_m: 0.08,
-            raibert_gain_s: 0.08,
+            period_s: 0.2,
+            stance_depth_m: 0.28,
+            clearance_m: 0.1,
+            raibert_gain_s: 0.14,
             attitude_gain: 1.0,
             velocity_integral_per_s: 1.5,
             dt_s: 0.02,
