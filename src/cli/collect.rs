@@ -64,6 +64,13 @@ pub struct Args {
     /// Synthetic: episodes per scenario.
     #[arg(long, default_value_t = 4)]
     pub episodes: usize,
+    /// Synthetic: write the default data set under --out (s1/: subject 1, 30 episodes per scenario;
+    /// s2/, s3/: 3 each), ignoring --scenario, --subject and --episodes.
+    #[arg(long)]
+    pub dataset: bool,
+    /// Synthetic: print only failed tries and the summary.
+    #[arg(long)]
+    pub quiet: bool,
     /// Synthetic: tries per episode; a failed demonstration is re-done with a new layout.
     #[arg(long, default_value_t = 6)]
     pub tries: usize,
@@ -97,10 +104,14 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     live(a, &url)
 }
 
+/// The default data set (`--dataset`): subject 1 demonstrates every scenario for under an hour, subjects
+/// 2 and 3 for about five minutes each (the paper's new-user experiment, V-D).
+pub const DATASET: [(&str, usize); 3] = [("1", 30), ("2", 3), ("3", 3)];
+
 fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     let setup = a.setup.load()?;
     let planner = config::load::<PlannerConfig>(None, &[])?.value;
-    let scenarios: Vec<&str> = if a.scenario == "all" {
+    let scenarios: Vec<&str> = if a.scenario == "all" || a.dataset {
         SCENARIOS.to_vec()
     } else {
         let s = SCENARIOS
@@ -111,68 +122,72 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     };
     let single_file = a.out.extension().is_some_and(|e| e == "mcap");
     anyhow::ensure!(
-        !single_file || (scenarios.len() == 1 && a.episodes == 1),
+        !single_file || (scenarios.len() == 1 && a.episodes == 1 && !a.dataset),
         "--out {} is one file: give a directory for several episodes or scenarios",
         a.out.display()
     );
-    if !single_file {
-        std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    }
-    let style = human::Style::for_subject(&a.subject);
+    // (subject, episodes per scenario, directory)
+    let jobs: Vec<(String, usize, PathBuf)> = if a.dataset {
+        DATASET.iter().map(|(s, n)| (s.to_string(), *n, a.out.join(format!("s{s}")))).collect()
+    } else {
+        vec![(a.subject.clone(), a.episodes, a.out.clone())]
+    };
     let t0 = Instant::now();
-    let mut total_s = 0.0;
-    let mut ok = 0;
-    let mut n = 0;
-    let mut failed_tries = 0;
-    for scenario in &scenarios {
-        for k in 0..a.episodes {
-            let path =
-                if single_file { a.out.clone() } else { a.out.join(format!("s{}-{scenario}-{k:03}.mcap", a.subject)) };
-            // As at a real session, a demonstration that went wrong is done again (a new layout), up to
-            // `--tries` times; with --keep-failed the last try is kept whatever happened.
-            for attempt in 0..a.tries.max(1) {
-                let seed = a
-                    .seed
-                    .wrapping_mul(1_000_003)
-                    .wrapping_add(human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64);
-                let episode = human::EpisodeSetup {
-                    setup: &setup,
-                    planner: &planner,
-                    scenario,
-                    subject: &a.subject,
-                    style: &style,
-                    seed,
-                };
-                let report =
-                    human::record_episode(&episode, &path).with_context(|| format!("recording {}", path.display()))?;
-                let last = attempt + 1 == a.tries.max(1);
-                eprintln!(
-                    "{} {scenario:<12} episode {k:>3} try {}: {:5.1} s, {} ({})",
-                    path.display(),
-                    attempt + 1,
-                    report.duration_s,
-                    if report.success { "success" } else { "failed" },
-                    report.detail
-                );
-                if report.success || (last && a.keep_failed) {
-                    total_s += report.duration_s;
-                    n += 1;
-                    ok += usize::from(report.success);
-                    break;
-                }
-                failed_tries += 1;
-                if last {
-                    std::fs::remove_file(&path).with_context(|| format!("removing failed {}", path.display()))?;
-                    eprintln!("{} dropped: no successful demonstration in {} tries", path.display(), a.tries);
+    let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
+    for (subject, episodes, dir) in &jobs {
+        if !single_file {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let style = human::Style::for_subject(subject);
+        for scenario in &scenarios {
+            for k in 0..*episodes {
+                let path = if single_file { dir.clone() } else { dir.join(format!("s{subject}-{scenario}-{k:03}.mcap")) };
+                // As at a real session, a demonstration that went wrong is done again (a new layout), up to
+                // `--tries` times; with --keep-failed the last try is kept whatever happened.
+                for attempt in 0..a.tries.max(1) {
+                    let seed = a
+                        .seed
+                        .wrapping_mul(1_000_003)
+                        .wrapping_add(subject.bytes().map(u64::from).sum::<u64>() * 7_000_003)
+                        .wrapping_add(human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64);
+                    let episode = human::EpisodeSetup { setup: &setup, planner: &planner, scenario, subject, style: &style, seed };
+                    let report = human::record_episode(&episode, &path)
+                        .with_context(|| format!("recording {}", path.display()))?;
+                    let last = attempt + 1 == a.tries.max(1);
+                    if !a.quiet || !report.success {
+                        eprintln!(
+                            "{} {scenario:<12} episode {k:>3} try {}: {:5.1} s, {} ({})",
+                            path.display(),
+                            attempt + 1,
+                            report.duration_s,
+                            if report.success { "success" } else { "failed" },
+                            report.detail
+                        );
+                    }
+                    if report.success || (last && a.keep_failed) {
+                        total_s += report.duration_s;
+                        n += 1;
+                        ok += usize::from(report.success);
+                        break;
+                    }
+                    failed_tries += 1;
+                    if last {
+                        std::fs::remove_file(&path).with_context(|| format!("removing failed {}", path.display()))?;
+                        eprintln!("{} dropped: no successful demonstration in {} tries", path.display(), a.tries);
+                        dropped += 1;
+                    }
                 }
             }
         }
     }
     eprintln!(
-        "{n} episodes kept, {:.1} min of demonstrations, {ok}/{n} meet their scenario's success criterion ({failed_tries} failed tries re-done); {:.1} s",
+        "{n} episodes kept, {:.1} min of demonstrations, {ok}/{n} meet their scenario's success criterion ({failed_tries} failed tries re-done, {dropped} episodes dropped); {:.1} s",
         total_s / 60.0,
         t0.elapsed().as_secs_f64()
     );
+    if a.dataset {
+        eprintln!("see it with: lure inspect {}", a.out.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -88,6 +88,10 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
     let mut env = TrackerEnv::new(&cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;
     let mut ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).map_err(brief)?;
+    if cfg.gait_prior != crate::config::GaitPrior::None {
+        // Start as the prior: corrections begin at zero.
+        ac.zero_actor_output().map_err(brief)?;
+    }
     let mut adam = Adam::new(cfg.ppo.learning_rate);
     let mut record = TrainRecord {
         config: cfg.clone(),

@@ -85,6 +85,9 @@ pub struct RewardScales {
     pub collision: f32,
     pub dof_pos_limits: f32,
     pub feet_air_time: f32,
+    /// Swing time the air-time term rewards beyond (legged_gym: 0.5), s. Default 0.5; with the trot
+    /// prior (0.1 s swings) 0.1.
+    pub feet_air_time_target_s: f32,
     /// Added once when the robot falls. Default -10.
     pub termination: f32,
 }
@@ -141,6 +144,7 @@ impl Default for RewardScales {
             collision: -1.0,
             dof_pos_limits: -10.0,
             feet_air_time: 1.0,
+            feet_air_time_target_s: 0.5,
             termination: -10.0,
         }
     }

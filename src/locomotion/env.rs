@@ -244,7 +244,7 @@ fn reward_and_reset(
     for f in 0..NUM_FEET {
         if contacts[f] {
             if er.air_time_s[f] > 0.0 {
-                air += er.air_time_s[f] - 0.5;
+                air += er.air_time_s[f] - k.feet_air_time_target_s;
             }
             er.air_time_s[f] = 0.0;
         } else {

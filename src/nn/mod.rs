@@ -67,4 +67,15 @@ impl ActorCritic {
             .ok_or_else(|| candle_core::Error::Msg("log_std variable not found".into()))?;
         Ok(Self { varmap, actor, critic, log_std, obs_dim, act_dim })
     }
+
+    /// Zeroes the actor's output layer, so the policy's mean action starts at 0: with a gait prior, the
+    /// policy starts as the prior and learns corrections to it.
+    pub fn zero_actor_output(&self) -> Result<()> {
+        let data = self.varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+        for name in ["actor.out.weight", "actor.out.bias"] {
+            let v = data.get(name).ok_or_else(|| candle_core::Error::Msg(format!("no variable {name}")))?;
+            v.set(&v.as_tensor().zeros_like()?)?;
+        }
+        Ok(())
+    }
 }
