@@ -8,7 +8,8 @@ use crate::geom::{Pose, Vec3};
 use crate::human::{self, SCENARIOS};
 use crate::interaction::verbal::{self, VerbalEvent, VerbalSpec};
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
-use crate::locomotion::{TrotController, TrotParams};
+use crate::locomotion::policy::PolicyTracker;
+use crate::locomotion::{TrotController, TrotParams, VelocityTracker};
 use crate::log::*;
 use crate::mocap::client::{Mode, NatNetClient};
 use crate::mocap::{MocapSource, Roles, roles};
@@ -68,6 +69,10 @@ pub struct Args {
     /// s2/, s3/: 3 each), ignoring --scenario, --subject and --episodes.
     #[arg(long)]
     pub dataset: bool,
+    /// Synthetic: the robot's learned tracker (from `lure train tracker`) [default: the shipped
+    /// assets/policies/tracker.safetensors if present, else the model-based trot controller].
+    #[arg(long, value_name = "FILE")]
+    pub policy: Option<PathBuf>,
     /// Synthetic: print only failed tries and the summary.
     #[arg(long)]
     pub quiet: bool,
@@ -104,6 +109,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     live(a, &url)
 }
 
+/// The shipped learned tracker, relative to the working directory (the repository).
+pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
+
 /// The default data set (`--dataset`): subject 1 demonstrates every scenario for under an hour, subjects
 /// 2 and 3 for about five minutes each (the paper's new-user experiment, V-D).
 pub const DATASET: [(&str, usize); 3] = [("1", 30), ("2", 3), ("3", 3)];
@@ -132,6 +140,22 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         vec![(a.subject.clone(), a.episodes, a.out.clone())]
     };
+    // The robot's tracker: --policy, else the shipped learned tracker, else the trot stand-in.
+    let policy = a.policy.clone().or_else(|| {
+        let shipped = PathBuf::from(SHIPPED_TRACKER);
+        shipped.is_file().then_some(shipped)
+    });
+    if policy.is_some() {
+        crate::nn::use_one_thread_unless_set();
+    }
+    let (sim_cfg, model) = (setup.sim_cfg.clone(), setup.model.clone());
+    let make_tracker = move || -> anyhow::Result<Box<dyn VelocityTracker>> {
+        Ok(match &policy {
+            Some(p) => Box::new(PolicyTracker::load(p, &sim_cfg, &model)?),
+            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim_cfg))),
+        })
+    };
+    eprintln!("robot tracker: {}", make_tracker()?.name());
     let t0 = Instant::now();
     let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
     for (subject, episodes, dir) in &jobs {
@@ -150,7 +174,15 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
                         .wrapping_mul(1_000_003)
                         .wrapping_add(subject.bytes().map(u64::from).sum::<u64>() * 7_000_003)
                         .wrapping_add(human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64);
-                    let episode = human::EpisodeSetup { setup: &setup, planner: &planner, scenario, subject, style: &style, seed };
+                    let episode = human::EpisodeSetup {
+                        setup: &setup,
+                        planner: &planner,
+                        scenario,
+                        subject,
+                        style: &style,
+                        seed,
+                        tracker: &make_tracker,
+                    };
                     let report = human::record_episode(&episode, &path)
                         .with_context(|| format!("recording {}", path.display()))?;
                     let last = attempt + 1 == a.tries.max(1);

@@ -8,7 +8,7 @@ use crate::config::{ObstacleConfig, PlannerConfig, SceneConfig};
 use crate::eval::success;
 use crate::geom::{Pose, Quat, Vec3};
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
-use crate::locomotion::{TrotController, TrotParams};
+use crate::locomotion::VelocityTracker;
 use crate::log::*;
 use crate::rng::Rng;
 use crate::sim::{PhysicalParams, SimWorld};
@@ -23,6 +23,8 @@ pub struct EpisodeSetup<'a> {
     pub subject: &'a str,
     pub style: &'a Style,
     pub seed: u64,
+    /// Makes the robot's velocity tracker (the shipped learned tracker, or the trot stand-in).
+    pub tracker: &'a dyn Fn() -> anyhow::Result<Box<dyn VelocityTracker>>,
 }
 
 /// How a recorded episode went: its length and whether the rod-led robot met the scenario's criterion.
@@ -250,7 +252,8 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     };
     let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &terrain);
     world.add_robot(plan.robot_start, PhysicalParams::nominal(&setup.robot_cfg));
-    let tracker = TrotController::new(&setup.model, TrotParams::for_sim(&setup.sim_cfg));
+    let tracker = (s.tracker)()?;
+    let tracker_name = tracker.name();
     let mut lp = ClosedLoop::new(world, vec![tracker], s.planner.clone());
 
     let info = SessionInfo {
@@ -261,7 +264,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         robot_model: setup.model.name.clone(),
         joint_names: setup.robot_cfg.joint_names.clone(),
         software_version: env!("CARGO_PKG_VERSION").into(),
-        notes: format!("lure collect --synthetic, seed {}", s.seed),
+        notes: format!("lure collect --synthetic, seed {}, tracker {tracker_name}", s.seed),
     };
     let mut w = LogWriter::create(path, &info, 0, WriterOptions::default())?;
     let obstacles = ObstaclesMsg {

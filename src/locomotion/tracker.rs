@@ -57,3 +57,15 @@ pub trait VelocityTracker: Send {
     /// Joint position targets for the next control period, rad.
     fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS];
 }
+
+impl VelocityTracker for Box<dyn VelocityTracker> {
+    fn name(&self) -> String {
+        (**self).name()
+    }
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+    fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
+        (**self).act(input)
+    }
+}
