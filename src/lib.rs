@@ -15,6 +15,7 @@ pub mod interaction;
 pub mod locomotion;
 pub mod log;
 pub mod mocap;
+pub mod nav;
 pub mod nn;
 pub mod rng;
 pub mod robot;

@@ -69,7 +69,7 @@ pub struct Args {
     /// s2/, s3/: 3 each), ignoring --scenario, --subject and --episodes.
     #[arg(long)]
     pub dataset: bool,
-    /// Synthetic: the robot's learned tracker (from `lure train tracker`) [default: the shipped
+    /// The simulated robot's learned tracker (from `lure train tracker`) [default: the shipped
     /// assets/policies/tracker.safetensors if present, else the model-based trot controller].
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
@@ -94,6 +94,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
+    // Before any thread starts (the learned tracker runs on candle).
+    crate::nn::use_one_thread_unless_set();
     if a.synthetic {
         return synthetic(a);
     }
@@ -140,21 +142,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         vec![(a.subject.clone(), a.episodes, a.out.clone())]
     };
-    // The robot's tracker: --policy, else the shipped learned tracker, else the trot stand-in.
-    let policy = a.policy.clone().or_else(|| {
-        let shipped = PathBuf::from(SHIPPED_TRACKER);
-        shipped.is_file().then_some(shipped)
-    });
-    if policy.is_some() {
-        crate::nn::use_one_thread_unless_set();
-    }
-    let (sim_cfg, model) = (setup.sim_cfg.clone(), setup.model.clone());
-    let make_tracker = move || -> anyhow::Result<Box<dyn VelocityTracker>> {
-        Ok(match &policy {
-            Some(p) => Box::new(PolicyTracker::load(p, &sim_cfg, &model)?),
-            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim_cfg))),
-        })
-    };
+    let make_tracker = tracker_factory(a.policy.clone(), &setup);
     eprintln!("robot tracker: {}", make_tracker()?.name());
     let t0 = Instant::now();
     let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
@@ -165,7 +153,8 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
         let style = human::Style::for_subject(subject);
         for scenario in &scenarios {
             for k in 0..*episodes {
-                let path = if single_file { dir.clone() } else { dir.join(format!("s{subject}-{scenario}-{k:03}.mcap")) };
+                let path =
+                    if single_file { dir.clone() } else { dir.join(format!("s{subject}-{scenario}-{k:03}.mcap")) };
                 // As at a real session, a demonstration that went wrong is done again (a new layout), up to
                 // `--tries` times; with --keep-failed the last try is kept whatever happened.
                 for attempt in 0..a.tries.max(1) {
@@ -173,7 +162,9 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
                         .seed
                         .wrapping_mul(1_000_003)
                         .wrapping_add(subject.bytes().map(u64::from).sum::<u64>() * 7_000_003)
-                        .wrapping_add(human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64);
+                        .wrapping_add(
+                            human::scenario_index(scenario) as u64 * 100_003 + k as u64 * 101 + attempt as u64,
+                        );
                     let episode = human::EpisodeSetup {
                         setup: &setup,
                         planner: &planner,
@@ -221,6 +212,24 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
         eprintln!("see it with: lure inspect {}", a.out.display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Makes the robot's tracker: `policy`, else the shipped learned tracker, else the trot stand-in.
+fn tracker_factory(
+    policy: Option<PathBuf>,
+    setup: &super::Setup,
+) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + use<> {
+    let policy = policy.or_else(|| {
+        let shipped = PathBuf::from(SHIPPED_TRACKER);
+        shipped.is_file().then_some(shipped)
+    });
+    let (sim_cfg, model) = (setup.sim_cfg.clone(), setup.model.clone());
+    move || -> anyhow::Result<Box<dyn VelocityTracker>> {
+        Ok(match &policy {
+            Some(p) => Box::new(PolicyTracker::load(p, &sim_cfg, &model)?),
+            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim_cfg))),
+        })
+    }
 }
 
 /// The live rod as a goal source for a simulated robot.
@@ -284,7 +293,8 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
             let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &setup.scene);
             let start = world.spawn_pose([0.0, 0.0]);
             world.add_robot(start, PhysicalParams::nominal(&setup.robot_cfg));
-            let tracker = TrotController::new(&setup.model, TrotParams::for_sim(&setup.sim_cfg));
+            let tracker = tracker_factory(a.policy.clone(), &setup)()?;
+            eprintln!("simulated robot, tracker: {}", tracker.name());
             Some(ClosedLoop::new(world, vec![tracker], planner))
         }
         RobotSource::Mocap => None,

@@ -145,13 +145,14 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         let done = it + 1 - start;
         let eta = t0.elapsed().as_secs_f64() / done as f64 * (cfg.iterations - it - 1) as f64;
         eprintln!(
-            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} | {:.0} control steps/s ({:.0} physics; rollout {:.2} s, update {:.2} s) ETA {:.0} s",
+            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} level {:.2} | {:.0} control steps/s ({:.0} physics; rollout {:.2} s, update {:.2} s) ETA {:.0} s",
             it + 1,
             cfg.iterations,
             stats.mean_reward,
             stats.mean_episode_return.map_or("   -   ".into(), |r| format!("{r:+.3}")),
             stats.value_loss,
             stats.action_std,
+            stats.curriculum_level,
             steps_per_s,
             steps_per_s * 4.0,
             stats.rollout_s,

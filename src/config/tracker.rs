@@ -37,6 +37,40 @@ pub struct TrackerTrainConfig {
     pub rewards: RewardScales,
     /// Apply the simulator config's domain randomisation (mass, friction, motor strength, pushes). Default true.
     pub randomize: bool,
+    pub curriculum: CurriculumConfig,
+}
+
+/// The obstacle curriculum: a share of episodes starts in front of a box (of the robot's level) or a gap
+/// between two tires, commanded straight ahead; a robot that gets past goes up a level, one that falls
+/// or stalls goes down.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurriculumConfig {
+    /// Share of episodes in front of an obstacle (0: flat ground only). Default 0.
+    pub obstacle_probability: f32,
+    /// Of those, the share at a tire gap rather than a box. Default 0.3.
+    pub tire_probability: f32,
+    /// Box height per level, m. Default 0.05 to 0.26 in 8 levels.
+    pub box_heights_m: Vec<f32>,
+    /// Length of an obstacle episode, s. Default 6.
+    pub episode_s: f32,
+    /// Forward speed commanded at an obstacle, m/s: uniform in this range. Default [0.5, 1.0].
+    pub speed_mps: [f32; 2],
+    /// Gap between the tires' outer edges, m (the evaluation's: 0.4). Default 0.4.
+    pub tire_gap_m: f32,
+}
+
+impl Default for CurriculumConfig {
+    fn default() -> Self {
+        Self {
+            obstacle_probability: 0.0,
+            tire_probability: 0.3,
+            box_heights_m: vec![0.05, 0.08, 0.11, 0.14, 0.17, 0.20, 0.23, 0.26],
+            episode_s: 6.0,
+            speed_mps: [0.5, 1.0],
+            tire_gap_m: 0.4,
+        }
+    }
 }
 
 /// The gait prior of the learned tracker.
@@ -88,6 +122,8 @@ pub struct RewardScales {
     /// Swing time the air-time term rewards beyond (legged_gym: 0.5), s. Default 0.5; with the trot
     /// prior (0.1 s swings) 0.1.
     pub feet_air_time_target_s: f32,
+    /// Per second a robot at the curriculum's tire gap touches a tire (a foot on it). Default -2.
+    pub tire_contact: f32,
     /// Added once when the robot falls. Default -10.
     pub termination: f32,
 }
@@ -111,6 +147,7 @@ impl Default for TrackerTrainConfig {
             ppo: PpoConfig::default(),
             rewards: RewardScales::default(),
             randomize: true,
+            curriculum: CurriculumConfig::default(),
         }
     }
 }
@@ -145,6 +182,7 @@ impl Default for RewardScales {
             dof_pos_limits: -10.0,
             feet_air_time: 1.0,
             feet_air_time_target_s: 0.5,
+            tire_contact: -2.0,
             termination: -10.0,
         }
     }
@@ -165,6 +203,16 @@ impl ConfigFile for TrackerTrainConfig {
         }
         if self.hidden.is_empty() {
             return bad("hidden", "expected at least one hidden layer");
+        }
+        let c = &self.curriculum;
+        if !(0.0..=1.0).contains(&c.obstacle_probability) || !(0.0..=1.0).contains(&c.tire_probability) {
+            return bad("curriculum.obstacle_probability", "probabilities must be in [0, 1]");
+        }
+        if c.box_heights_m.is_empty() || c.box_heights_m.iter().any(|h| !(*h > 0.0 && *h < 1.0)) {
+            return bad("curriculum.box_heights_m", "expected at least one height in (0, 1) m");
+        }
+        if !(c.episode_s > 0.0) || !(c.speed_mps[0] >= 0.0 && c.speed_mps[1] >= c.speed_mps[0]) {
+            return bad("curriculum.episode_s", "expected a positive episode length and a speed range lo <= hi");
         }
         if !(self.ppo.learning_rate > 0.0) {
             return bad("ppo.learning_rate", "expected a positive number");

@@ -7,15 +7,80 @@ use super::rollout::DECIMATION;
 use super::tracker::{Sensed, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
 use crate::config::{GaitPrior, RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
-use crate::geom::{Pose, Quat, tilt};
+use crate::geom::{Pose, Quat, Vec3, tilt};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
 use crate::sim::{NUM_FEET, NUM_JOINTS, PhysicalParams, PushSchedule, SimWorld, sample_params};
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// What an episode is about.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Course {
+    /// Random commands on flat ground.
+    Flat,
+    /// Straight ahead over the box of this level.
+    Box(usize),
+    /// Straight ahead through the gap between two tires.
+    Tires,
+}
+
+/// Where the obstacle stations are: a row away from the flat field (x 0..16 m, y 0..28 m) and on the
+/// 200 m ground, one per box level and one tire gap; robots do not collide with each other, so all robots at
+/// a level share its station.
+const STATIONS_X_M: f32 = -60.0;
+const STATIONS_Y_M: f32 = -30.0;
+const STATION_SPACING_M: f32 = 10.0;
+/// The obstacle stands this far ahead of the station's start.
+const OBSTACLE_AHEAD_M: f32 = 1.5;
+/// Past the obstacle: the start plus this.
+const PASSED_M: f32 = 2.3;
+
+fn box_station(level: usize) -> f32 {
+    STATIONS_X_M + STATION_SPACING_M * level as f32
+}
+
+fn tire_station(levels: usize) -> f32 {
+    STATIONS_X_M + STATION_SPACING_M * levels as f32
+}
+
+/// The obstacle stations of the curriculum, as scene obstacles.
+fn stations(cfg: &TrackerTrainConfig) -> Vec<crate::config::ObstacleConfig> {
+    use crate::config::ObstacleConfig;
+    let c = &cfg.curriculum;
+    if c.obstacle_probability <= 0.0 {
+        return Vec::new();
+    }
+    let mut out: Vec<ObstacleConfig> = c
+        .box_heights_m
+        .iter()
+        .enumerate()
+        .map(|(k, h)| ObstacleConfig::Box {
+            position_m: [box_station(k) + OBSTACLE_AHEAD_M, STATIONS_Y_M],
+            size_m: [0.3, 3.0, *h],
+            yaw_rad: 0.0,
+        })
+        .collect();
+    let (r, x) = (0.3, tire_station(c.box_heights_m.len()) + OBSTACLE_AHEAD_M);
+    for side in [-1.0, 1.0] {
+        out.push(ObstacleConfig::Tire {
+            position_m: [x, STATIONS_Y_M + side * (r + 0.5 * c.tire_gap_m)],
+            outer_radius_m: r,
+            width_m: 0.12,
+            height_m: 0.2,
+        });
+    }
+    out
+}
+
 struct EnvRobot {
     rng: Rng,
+    course: Course,
+    /// Box level of the curriculum.
+    level: usize,
+    start_x_m: f32,
+    episode_s: f32,
+    touched: bool,
     spawn: Pose,
     command: VelocityCommand,
     t_s: f32,
@@ -74,7 +139,7 @@ impl TrackerEnv {
             if cfg.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { cfg.threads };
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
         let n_worlds = threads.min(cfg.envs).max(1);
-        let scene = SceneConfig::default();
+        let scene = SceneConfig { name: "tracker training".into(), obstacles: stations(cfg), ..SceneConfig::default() };
         let mut worlds: Vec<EnvWorld> = (0..n_worlds)
             .map(|_| EnvWorld { world: SimWorld::new(sim, robot, model.clone(), &scene), robots: Vec::new() })
             .collect();
@@ -90,6 +155,11 @@ impl TrackerEnv {
             let pushes = PushSchedule::new(&sim.randomization, 0.0, &mut rng);
             w.robots.push(EnvRobot {
                 rng,
+                course: Course::Flat,
+                level: 0,
+                start_x_m: spawn.translation.x,
+                episode_s: cfg.episode_s,
+                touched: false,
                 spawn,
                 command,
                 t_s: 0.0,
@@ -114,6 +184,12 @@ impl TrackerEnv {
 
     pub fn envs(&self) -> usize {
         self.cfg.envs
+    }
+
+    /// The mean box level of the curriculum (0 when it is off).
+    pub fn mean_level(&self) -> f32 {
+        let levels: Vec<usize> = self.worlds.iter().flat_map(|w| w.robots.iter().map(|r| r.level)).collect();
+        levels.iter().sum::<usize>() as f32 / levels.len().max(1) as f32
     }
 
     fn observe_all(&mut self) -> Vec<f32> {
@@ -225,6 +301,7 @@ fn reward_and_reset(
     let s = ew.world.state(r);
     let contacts = ew.world.foot_contacts(r);
     let collisions = ew.world.body_collisions(r) as f32;
+    let touching = ew.world.touches_obstacle(r);
     let model = ew.world.robots[r].model();
     let mut limit_excess = 0.0;
     for (j, q) in model.joints.iter().zip(s.joint_pos_rad) {
@@ -274,18 +351,61 @@ fn reward_and_reset(
     // episode like a fall, so one broken robot cannot swamp the batch.
     let unphysical = !(v.length() < 10.0 && w.length() < 50.0) || !s.world_from_base.translation.is_finite();
     let fell = tilt(s.world_from_base.rotation) > 1.0 || s.world_from_base.translation.z < 0.15 || unphysical;
+    if er.course == Course::Tires && touching {
+        er.touched = true;
+        rew += k.tire_contact * dt;
+    }
     if fell {
         rew += k.termination;
     }
     er.episode_return += rew;
-    let timeout = er.t_s >= cfg.episode_s;
+    let timeout = er.t_s >= er.episode_s;
     if fell || timeout {
         let ret = er.episode_return;
-        let yaw = er.rng.uniform(-std::f32::consts::PI, std::f32::consts::PI);
-        let pose = Pose::from_parts(er.spawn.translation, Quat::from_rotation_z(yaw));
+        // The curriculum: up a level past the box, down on a fall or a stall.
+        if let Course::Box(level) = er.course {
+            let progress = s.world_from_base.translation.x - er.start_x_m;
+            if !fell && progress > PASSED_M {
+                er.level = (level + 1).min(cfg.curriculum.box_heights_m.len() - 1);
+            } else if fell || progress < 1.0 {
+                er.level = level.saturating_sub(1);
+            }
+        }
+        let c = &cfg.curriculum;
+        er.course = if er.rng.unit() < c.obstacle_probability {
+            if er.rng.unit() < c.tire_probability { Course::Tires } else { Course::Box(er.level) }
+        } else {
+            Course::Flat
+        };
+        let pose = match er.course {
+            Course::Flat => {
+                let yaw = er.rng.uniform(-std::f32::consts::PI, std::f32::consts::PI);
+                Pose::from_parts(er.spawn.translation, Quat::from_rotation_z(yaw))
+            }
+            Course::Box(level) => {
+                let y = er.rng.uniform(-0.5, 0.5);
+                let at = Vec3::new(box_station(level), STATIONS_Y_M + y, er.spawn.translation.z);
+                Pose::from_parts(at, Quat::from_rotation_z(er.rng.uniform(-0.15, 0.15)))
+            }
+            Course::Tires => {
+                let y = er.rng.uniform(-0.05, 0.05);
+                let at = Vec3::new(tire_station(c.box_heights_m.len()), STATIONS_Y_M + y, er.spawn.translation.z);
+                Pose::from_parts(at, Quat::from_rotation_z(er.rng.uniform(-0.05, 0.05)))
+            }
+        };
         er.t_s = 0.0;
-        er.next_command_s = cfg.command_resample_s;
-        er.command = sample_command(cfg, &mut er.rng);
+        er.touched = false;
+        er.start_x_m = pose.translation.x;
+        if er.course == Course::Flat {
+            er.episode_s = cfg.episode_s;
+            er.next_command_s = cfg.command_resample_s;
+            er.command = sample_command(cfg, &mut er.rng);
+        } else {
+            er.episode_s = c.episode_s;
+            er.next_command_s = f32::INFINITY;
+            er.command =
+                VelocityCommand { forward_mps: er.rng.in_range(c.speed_mps), yaw_rate_radps: 0.0, stand: false };
+        }
         er.last_action = [0.0; NUM_JOINTS];
         er.air_time_s = [0.0; NUM_FEET];
         er.episode_return = 0.0;
@@ -296,4 +416,38 @@ fn reward_and_reset(
         return (rew, true, Some(ret));
     }
     (rew, false, None)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ObstacleConfig;
+
+    #[test]
+    fn curriculum_stations_stand_on_the_ground_apart_from_the_flat_field() {
+        let mut cfg = TrackerTrainConfig::default();
+        assert!(stations(&cfg).is_empty(), "off by default");
+        cfg.curriculum.obstacle_probability = 0.5;
+        let obstacles = stations(&cfg);
+        assert_eq!(obstacles.len(), cfg.curriculum.box_heights_m.len() + 2);
+        let half = SceneConfig::default().ground.size_m * 0.5;
+        for o in &obstacles {
+            let p = match o {
+                ObstacleConfig::Box { position_m, .. } | ObstacleConfig::Tire { position_m, .. } => *position_m,
+                ObstacleConfig::Cylinder { position_m, .. } => *position_m,
+            };
+            // On the ground with room for the run past it, and away from the flat field (x 0..16, y 0..28).
+            assert!(p[0].abs() + 3.0 < half && p[1].abs() + 3.0 < half, "{p:?}");
+            assert!(p[1] < -10.0, "{p:?}");
+        }
+        // The tire gap is the configured one.
+        let ys: Vec<f32> = obstacles
+            .iter()
+            .filter_map(|o| match o {
+                ObstacleConfig::Tire { position_m, .. } => Some(position_m[1] - STATIONS_Y_M),
+                _ => None,
+            })
+            .collect();
+        assert!(((ys[1] - ys[0]) - (0.6 + cfg.curriculum.tire_gap_m)).abs() < 1e-5);
+    }
 }

@@ -62,6 +62,9 @@ pub struct IterStats {
     pub rollout_s: f32,
     #[serde(default)]
     pub update_s: f32,
+    /// The obstacle curriculum's mean box level after the iteration.
+    #[serde(default)]
+    pub curriculum_level: f32,
 }
 
 /// Samples from the Gaussian policy: (actions, log-probabilities, values) for `obs` (n x d).
@@ -206,5 +209,6 @@ pub fn iterate(
         action_std: log_std.iter().map(|l| l.exp()).sum::<f32>() / log_std.len() as f32,
         rollout_s,
         update_s: t_update.elapsed().as_secs_f32(),
+        curriculum_level: env.mean_level(),
     })
 }

@@ -1,0 +1,180 @@
+//! Replaying an episode's interaction to a robot in training (paper IV-C, IV-D): the timeline of the
+//! recorded target goals g*(t) with the gestures and commands in force at each, the local expert that
+//! labels a visited state with the goal toward g*(t) in the robot frame, and progressive goal cueing,
+//! which holds the timeline while the robot is still on its way to the current goal.
+
+use crate::geom::{Pose, Vec3, point_in_yaw_frame};
+use crate::log::HumanMsg;
+use crate::rng::Rng;
+use crate::scene::Episode;
+
+/// One 10 Hz sample of an episode's interaction.
+#[derive(Debug, Clone)]
+pub struct Cue {
+    pub t_ns: u64,
+    /// The target goal g* (world frame, on the ground).
+    pub goal: Vec3,
+    /// The person's keypoints at this time (the latest sample at or before it).
+    pub human: Option<HumanMsg>,
+    /// The verbal command in force (the latest at or before this time), if any.
+    pub command: Option<String>,
+}
+
+/// An episode as a sequence of cues.
+#[derive(Debug, Clone)]
+pub struct Timeline {
+    pub cues: Vec<Cue>,
+}
+
+fn latest<T: Clone>(v: &[(u64, T)], t: u64) -> Option<T> {
+    let i = v.partition_point(|(ti, _)| *ti <= t);
+    (i > 0).then(|| v[i - 1].1.clone())
+}
+
+impl Timeline {
+    /// One cue per recorded goal of `episode`.
+    pub fn from_episode(episode: &Episode) -> Self {
+        let cues = episode
+            .goals
+            .iter()
+            .map(|(t, g)| Cue {
+                t_ns: *t,
+                goal: Vec3::new(g.x, g.y, 0.0),
+                human: latest(&episode.gestures, *t),
+                command: latest(&episode.commands, *t),
+            })
+            .collect();
+        Self { cues }
+    }
+
+    pub fn len(&self) -> usize {
+        self.cues.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.cues.is_empty()
+    }
+}
+
+/// The local expert's label: the goal toward g* in the gravity-aligned robot frame, at most `max_m` away
+/// (same direction).
+pub fn expert_goal(world_from_base: &Pose, goal_world: Vec3, max_m: f32) -> [f32; 2] {
+    let g = Vec3::new(goal_world.x, goal_world.y, world_from_base.translation.z);
+    let d = point_in_yaw_frame(world_from_base, g);
+    let (x, y) = (d.x, d.y);
+    let n = (x * x + y * y).sqrt();
+    if n > max_m && n > 0.0 { [x * max_m / n, y * max_m / n] } else { [x, y] }
+}
+
+/// Where a robot is in its timeline, and how it advances.
+#[derive(Debug, Clone)]
+pub struct Cueing {
+    /// The current cue.
+    pub index: usize,
+    /// Probability per step of holding the cue while the goal is not reached (paper: 0.5; 0: the clock).
+    pub probability: f32,
+    /// The goal counts as reached within this distance, m.
+    pub reach_m: f32,
+    /// Steps the cue was held.
+    pub held_steps: u64,
+}
+
+impl Cueing {
+    pub fn new(probability: f32, reach_m: f32) -> Self {
+        Self { index: 0, probability, reach_m, held_steps: 0 }
+    }
+
+    /// One navigation step: with probability `probability`, the cue is held until the robot at
+    /// `robot_xy` reaches its goal; otherwise (and once reached) the timeline moves on by one sample.
+    /// Returns whether the timeline has ended.
+    pub fn advance(&mut self, timeline: &Timeline, robot: Vec3, rng: &mut Rng) -> bool {
+        let Some(cue) = timeline.cues.get(self.index) else { return true };
+        let far = (cue.goal - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m;
+        let cue_now = self.probability > 0.0 && rng.unit() < self.probability;
+        if cue_now && far {
+            self.held_steps += 1;
+        } else {
+            self.index += 1;
+        }
+        self.index >= timeline.cues.len()
+    }
+
+    /// The cue in force (the last one once the timeline has ended).
+    pub fn current<'a>(&self, timeline: &'a Timeline) -> Option<&'a Cue> {
+        timeline.cues.get(self.index.min(timeline.cues.len().saturating_sub(1)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::Quat;
+
+    fn line(n: usize) -> Timeline {
+        // Goals 0.1 m apart along x, one per 0.1 s: a robot must move 1 m/s to keep up.
+        Timeline {
+            cues: (0..n)
+                .map(|k| Cue {
+                    t_ns: k as u64 * 100_000_000,
+                    goal: Vec3::new(0.1 * k as f32, 0.0, 0.0),
+                    human: None,
+                    command: Some(if k < 5 { "go there".into() } else { "stop".into() }),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn the_expert_points_at_the_goal_in_the_robot_frame_and_clips() {
+        // A robot at (1, 1) facing +y: a goal at (1, 3) is 2 m straight ahead.
+        let pose = Pose::from_parts(Vec3::new(1.0, 1.0, 0.3), Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+        let g = expert_goal(&pose, Vec3::new(1.0, 3.0, 0.0), 10.0);
+        assert!((g[0] - 2.0).abs() < 1e-5 && g[1].abs() < 1e-5, "{g:?}");
+        // To its right (world +x) is -y in its frame; clipped to 1.5 m.
+        let g = expert_goal(&pose, Vec3::new(4.0, 1.0, 0.0), 1.5);
+        assert!(g[0].abs() < 1e-5 && (g[1] + 1.5).abs() < 1e-5, "{g:?}");
+    }
+
+    #[test]
+    fn without_cueing_the_clock_advances_every_step() {
+        let tl = line(10);
+        let mut c = Cueing::new(0.0, 0.2);
+        let mut rng = Rng::seed(1);
+        for k in 1..10 {
+            assert!(!c.advance(&tl, Vec3::ZERO, &mut rng));
+            assert_eq!(c.index, k);
+        }
+        assert!(c.advance(&tl, Vec3::ZERO, &mut rng));
+        assert_eq!(c.current(&tl).unwrap().command.as_deref(), Some("stop"));
+    }
+
+    #[test]
+    fn full_cueing_waits_for_a_robot_that_does_not_move() {
+        let tl = line(10);
+        let mut c = Cueing::new(1.0, 0.15);
+        let mut rng = Rng::seed(1);
+        // The robot stays at the origin: cues 0 and 1 (0.1 m away) are reached, cue 2 (0.2 m) holds forever.
+        for _ in 0..50 {
+            c.advance(&tl, Vec3::ZERO, &mut rng);
+        }
+        assert_eq!(c.index, 2);
+        assert_eq!(c.held_steps, 48);
+        // The robot arrives: the timeline moves on.
+        c.advance(&tl, Vec3::new(0.2, 0.0, 0.3), &mut rng);
+        assert_eq!(c.index, 3);
+    }
+
+    #[test]
+    fn half_cueing_holds_about_half_the_steps_of_a_stuck_robot() {
+        let tl = line(400);
+        let mut c = Cueing::new(0.5, 0.15);
+        let mut rng = Rng::seed(3);
+        let mut steps = 0;
+        while !c.advance(&tl, Vec3::ZERO, &mut rng) {
+            steps += 1;
+        }
+        // Each cue is passed with probability 1/2 per step: about 2 steps per cue.
+        let per_cue = steps as f32 / 400.0;
+        assert!((1.8..2.2).contains(&per_cue), "{per_cue}");
+    }
+}

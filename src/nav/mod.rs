@@ -1,0 +1,6 @@
+//! The navigation module (paper III, IV-C to IV-E): replaying interaction to robots in training
+//! (timelines, the local expert, progressive goal cueing).
+
+pub mod cueing;
+
+pub use cueing::{Cue, Cueing, Timeline, expert_goal};
