@@ -8,8 +8,7 @@ use crate::geom::{Pose, Vec3};
 use crate::human::{self, SCENARIOS};
 use crate::interaction::verbal::{self, VerbalEvent, VerbalSpec};
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
-use crate::locomotion::policy::PolicyTracker;
-use crate::locomotion::{TrotController, TrotParams, VelocityTracker};
+use crate::locomotion::policy::tracker_factory;
 use crate::log::*;
 use crate::mocap::client::{Mode, NatNetClient};
 use crate::mocap::{MocapSource, Roles, roles};
@@ -111,9 +110,6 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     live(a, &url)
 }
 
-/// The shipped learned tracker, relative to the working directory (the repository).
-pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
-
 /// The default data set (`--dataset`): subject 1 demonstrates every scenario for under an hour, subjects
 /// 2 and 3 for about five minutes each (the paper's new-user experiment, V-D).
 pub const DATASET: [(&str, usize); 3] = [("1", 30), ("2", 3), ("3", 3)];
@@ -142,7 +138,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         vec![(a.subject.clone(), a.episodes, a.out.clone())]
     };
-    let make_tracker = tracker_factory(a.policy.clone(), &setup);
+    let make_tracker = tracker_factory(a.policy.clone(), &setup.sim_cfg, &setup.model);
     eprintln!("robot tracker: {}", make_tracker()?.name());
     let t0 = Instant::now();
     let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
@@ -214,24 +210,6 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Makes the robot's tracker: `policy`, else the shipped learned tracker, else the trot stand-in.
-fn tracker_factory(
-    policy: Option<PathBuf>,
-    setup: &super::Setup,
-) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + use<> {
-    let policy = policy.or_else(|| {
-        let shipped = PathBuf::from(SHIPPED_TRACKER);
-        shipped.is_file().then_some(shipped)
-    });
-    let (sim_cfg, model) = (setup.sim_cfg.clone(), setup.model.clone());
-    move || -> anyhow::Result<Box<dyn VelocityTracker>> {
-        Ok(match &policy {
-            Some(p) => Box::new(PolicyTracker::load(p, &sim_cfg, &model)?),
-            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim_cfg))),
-        })
-    }
-}
-
 /// The live rod as a goal source for a simulated robot.
 struct LiveRod(Option<Vec3>);
 
@@ -293,7 +271,7 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
             let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &setup.scene);
             let start = world.spawn_pose([0.0, 0.0]);
             world.add_robot(start, PhysicalParams::nominal(&setup.robot_cfg));
-            let tracker = tracker_factory(a.policy.clone(), &setup)()?;
+            let tracker = tracker_factory(a.policy.clone(), &setup.sim_cfg, &setup.model)()?;
             eprintln!("simulated robot, tracker: {}", tracker.name());
             Some(ClosedLoop::new(world, vec![tracker], planner))
         }

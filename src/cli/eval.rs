@@ -11,6 +11,8 @@ use std::time::Instant;
 pub enum Eval {
     /// The velocity tracker protocol: command grid with pushes, standing drift, boxes, tires.
     Tracker(TrackerArgs),
+    /// The navigation protocol (paper V-C): success and navigation error per scenario.
+    Nav(super::eval_nav::NavEvalArgs),
 }
 
 /// Which tracker to evaluate.
@@ -42,7 +44,10 @@ pub struct TrackerArgs {
 }
 
 pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
-    let Eval::Tracker(a) = e;
+    let a = match e {
+        Eval::Tracker(a) => a,
+        Eval::Nav(a) => return super::eval_nav::run(a),
+    };
     anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
     let setup = a.setup.load()?;
     let es = EvalSetup {

@@ -5,10 +5,14 @@ mod bench;
 mod collect;
 mod common;
 mod config;
+mod demo;
 mod eval;
+mod eval_nav;
 mod inspect;
+mod nav_common;
 mod sim;
 mod train;
+mod train_nav;
 
 pub use common::{Setup, SetupArgs};
 
@@ -25,6 +29,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The whole pipeline at small scale: synthetic sessions, BC / DAgger / LURE training, evaluation, report.
+    Demo(demo::Args),
     /// Run a scene headless with a scripted stand-then-trot pattern and print a summary (checks a URDF).
     Sim(sim::Args),
     /// Benchmarks.
@@ -53,6 +59,7 @@ pub fn run() -> anyhow::Result<ExitCode> {
 /// Runs a parsed command line.
 pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        Command::Demo(a) => demo::run(a),
         Command::Sim(a) => sim::run(a),
         Command::Bench(b) => bench::run(b),
         Command::Config(c) => config::run(c),

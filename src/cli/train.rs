@@ -19,6 +19,8 @@ use std::time::Instant;
 pub enum Train {
     /// Train the velocity tracker (PPO).
     Tracker(TrackerArgs),
+    /// Train the navigation policy (LURE, DAgger or BC) on luring sessions.
+    Nav(super::train_nav::NavArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -82,7 +84,10 @@ fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> any
 }
 
 pub fn run(t: Train) -> anyhow::Result<ExitCode> {
-    let Train::Tracker(a) = t;
+    let a = match t {
+        Train::Tracker(a) => a,
+        Train::Nav(a) => return super::train_nav::run(a),
+    };
     crate::nn::use_one_thread_unless_set();
     let setup = a.setup.load()?;
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;

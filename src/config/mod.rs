@@ -9,6 +9,7 @@
 //! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
 
 mod mocap;
+mod nav;
 mod planner;
 mod robot;
 mod scene;
@@ -16,6 +17,7 @@ mod sim;
 mod tracker;
 
 pub use mocap::{BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis};
+pub use nav::NavConfig;
 pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
@@ -179,6 +181,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (PlannerConfig::NAME, PlannerConfig::DEFAULT_PATH),
     (TrackerTrainConfig::NAME, TrackerTrainConfig::DEFAULT_PATH),
     (MocapConfig::NAME, MocapConfig::DEFAULT_PATH),
+    (NavConfig::NAME, NavConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -194,6 +197,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         PlannerConfig::NAME => render::<PlannerConfig>(path, sets),
         TrackerTrainConfig::NAME => render::<TrackerTrainConfig>(path, sets),
         MocapConfig::NAME => render::<MocapConfig>(path, sets),
+        NavConfig::NAME => render::<NavConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

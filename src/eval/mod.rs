@@ -1,5 +1,7 @@
 //! Evaluation of navigation: the paper's success criteria per scenario (V-C) on trajectories.
 
+pub mod nav;
+pub mod report;
 pub mod success;
 
 pub use success::{Outcome, success};

@@ -3,4 +3,6 @@
 pub mod gesture;
 
 pub use gesture::{GESTURE_DIM, gesture_command};
+pub mod paraphrase;
+pub mod text;
 pub mod verbal;

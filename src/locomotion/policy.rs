@@ -109,3 +109,26 @@ impl VelocityTracker for PolicyTracker {
         targets
     }
 }
+
+/// The shipped learned tracker, relative to the working directory (the repository).
+pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
+
+/// Makes robots' trackers: `policy` (a file, or `trot` for the model-based trot controller), else the
+/// shipped learned tracker if present, else the trot controller.
+pub fn tracker_factory(
+    policy: Option<std::path::PathBuf>,
+    sim: &SimConfig,
+    model: &Arc<RobotModel>,
+) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
+    let policy = policy.or_else(|| {
+        let shipped = std::path::PathBuf::from(SHIPPED_TRACKER);
+        shipped.is_file().then_some(shipped)
+    });
+    let (sim, model) = (sim.clone(), model.clone());
+    move || -> anyhow::Result<Box<dyn VelocityTracker>> {
+        Ok(match &policy {
+            Some(p) if p.as_os_str() != "trot" => Box::new(PolicyTracker::load(p, &sim, &model)?),
+            _ => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim))),
+        })
+    }
+}

@@ -2,5 +2,9 @@
 //! (timelines, the local expert, progressive goal cueing).
 
 pub mod cueing;
+pub mod data;
+pub mod policy;
+pub mod rollout;
+pub mod train;
 
 pub use cueing::{Cue, Cueing, Timeline, expert_goal};

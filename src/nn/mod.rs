@@ -1,5 +1,9 @@
 //! Networks (candle, CPU): the actor-critic MLPs of the learned tracker, saved as safetensors.
 
+mod adam;
+
+pub use adam::Adam;
+
 use candle_core::{DType, Device, Module, Result, Tensor, Var};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 

@@ -29,6 +29,8 @@ pub struct Episode {
     pub goals: Vec<(u64, Vec3)>,
     /// The recorded base position over time.
     pub trajectory: Vec<(u64, Vec3)>,
+    /// The recorded robot states (pose, velocities, joints) over time.
+    pub states: Vec<(u64, crate::log::RobotStateMsg)>,
 }
 
 impl Episode {
@@ -118,6 +120,7 @@ pub fn reconstruct(session: &Session) -> Scene {
                 .map(|(t, r)| (t, Vec3::from_array(r.goal_m)))
                 .collect(),
             trajectory: robot.iter().map(|(t, s)| (*t, Vec3::from_array(s.position_m))).collect(),
+            states: robot,
         });
     }
     Scene { subject: session.info.subject.clone(), terrain, obstacles, episodes }

@@ -1,0 +1,126 @@
+//! `lure eval nav`: the paper's evaluation protocol (V-C) for a navigation policy, on the training
+//! episodes and on held-out sessions, as a table, JSON, and (`--report DIR`) a markdown report and a bar
+//! chart comparing every method evaluated into that directory.
+
+use super::SetupArgs;
+use super::nav_common::{configs, layout, load_scenes, split, texts};
+use crate::eval::nav::{NavReport, averages, evaluate};
+use crate::locomotion::policy::tracker_factory;
+use crate::nav::policy::NavPolicy;
+use crate::nav::rollout::RolloutSetup;
+use anyhow::Context;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct NavEvalArgs {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// The policy (from `lure train nav`); `expert` evaluates the local expert itself.
+    #[arg(long, value_name = "FILE")]
+    pub policy: PathBuf,
+    /// Sessions (searched recursively for .mcap).
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Subjects [default: 1].
+    #[arg(long = "subject", default_values_t = vec!["1".to_string()])]
+    pub subjects: Vec<String>,
+    /// Robots per episode and scale [default: the config's eval_robots, 20].
+    #[arg(long)]
+    pub robots: Option<usize>,
+    /// Navigation config [default: configs/nav.toml].
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    #[arg(long = "nset", value_name = "KEY=VALUE")]
+    pub nsets: Vec<String>,
+    /// The robots' velocity tracker [default: the shipped learned tracker].
+    #[arg(long, value_name = "FILE")]
+    pub tracker: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write `<method>.json` here and regenerate `report.md` and `fig6.svg` from every result in it.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
+}
+
+pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
+    crate::nn::use_one_thread_unless_set();
+    let setup = a.setup.load()?;
+    let (cfg, planner) = configs(a.config.as_deref(), &a.nsets)?;
+    let scenes = load_scenes(&a.data, &a.subjects)?;
+    let (train_eps, held) = split(&scenes, cfg.holdout);
+    let texts = texts(&scenes)?;
+    let layout = layout(&setup, &texts);
+    let expert = a.policy.as_os_str() == "expert";
+    let policy = if expert { None } else { Some(NavPolicy::load(&a.policy, &layout)?) };
+    let method = policy.as_ref().map_or("expert".to_string(), |p| p.meta.method.clone());
+    let tracker = tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model);
+    let rs = RolloutSetup {
+        setup: &setup,
+        planner: &planner,
+        cfg: &cfg,
+        layout: &layout,
+        tracker: &tracker,
+        embeddings: &texts.embeddings,
+        paraphrases: &texts.paraphrases,
+    };
+    let robots = a.robots.unwrap_or(cfg.eval_robots);
+    let mut reports = Vec::new();
+    for (split_name, eps) in [("training", &train_eps), ("held-out", &held)] {
+        if eps.is_empty() {
+            continue;
+        }
+        let t0 = Instant::now();
+        let scenarios = evaluate(&rs, policy.as_ref(), eps, &cfg.eval_scales, robots, cfg.seed)?;
+        let (s, e, e2) = averages(&scenarios);
+        reports.push(NavReport {
+            policy: a.policy.display().to_string(),
+            method: method.clone(),
+            split: split_name.into(),
+            episodes: eps.len(),
+            robots,
+            scales: cfg.eval_scales.clone(),
+            scenarios,
+            success_rate: s,
+            navigation_error_m: e,
+            navigation_mse_m2: e2,
+            wall_s: t0.elapsed().as_secs_f64(),
+        });
+    }
+    for r in &reports {
+        eprintln!(
+            "{} ({}), {} episodes x {} scales x {} robots, {:.0} s",
+            r.method,
+            r.split,
+            r.episodes,
+            r.scales.len(),
+            r.robots,
+            r.wall_s
+        );
+        eprintln!("  {:<12} {:>8} {:>10} {:>10} {:>6}", "scenario", "success", "error m", "mse m^2", "runs");
+        for (k, v) in &r.scenarios {
+            eprintln!(
+                "  {k:<12} {:>8.3} {:>10.3} {:>10.3} {:>6}",
+                v.success_rate, v.navigation_error_m, v.navigation_mse_m2, v.runs
+            );
+        }
+        eprintln!(
+            "  {:<12} {:>8.3} {:>10.3} {:>10.3}",
+            "average", r.success_rate, r.navigation_error_m, r.navigation_mse_m2
+        );
+    }
+    let json = serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?;
+    if a.json {
+        println!("{json}");
+    }
+    if let Some(dir) = &a.report {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join(format!("{method}.json"));
+        std::fs::write(&path, &json).with_context(|| format!("writing {}", path.display()))?;
+        crate::eval::report::write(dir)?;
+        eprintln!("report: {}", dir.join("report.md").display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

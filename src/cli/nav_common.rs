@@ -1,0 +1,117 @@
+//! What `lure train nav` and `lure eval nav` share: the sessions of a data directory, reconstructed and
+//! split into training and held-out episodes, the text encoder with every command's embedding, the
+//! policy's input layout, and the rollout setup.
+
+use super::Setup;
+use crate::config::{self, NavConfig, PlannerConfig};
+use crate::interaction::paraphrase::Paraphrases;
+use crate::interaction::text::{CachedEncoder, MiniLm, TextEncoder};
+use crate::nav::policy::NavLayout;
+use crate::scene::{Episode, Scene};
+use anyhow::Context;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Every session under `dir` of the given subjects (all when empty), reconstructed, in path order.
+pub fn load_scenes(dir: &Path, subjects: &[String]) -> anyhow::Result<Vec<(PathBuf, Scene)>> {
+    anyhow::ensure!(
+        dir.is_dir(),
+        "--data {}: no such directory (make the default data set with `lure collect --synthetic --dataset --out {}`)",
+        dir.display(),
+        dir.display()
+    );
+    let mut files = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).with_context(|| format!("reading {}", d.display()))? {
+            let p = entry?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "mcap") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let s = crate::log::read_session(&f).with_context(|| format!("reading {}", f.display()))?;
+        if !subjects.is_empty() && !subjects.contains(&s.info.subject) {
+            continue;
+        }
+        out.push((f, crate::scene::reconstruct(&s)));
+    }
+    anyhow::ensure!(!out.is_empty(), "--data {}: no sessions of subjects {subjects:?}", dir.display());
+    Ok(out)
+}
+
+/// (training, held-out) episodes: per subject, every n-th session (n = 1 / holdout) is held out.
+pub fn split(
+    scenes: &[(PathBuf, Scene)],
+    holdout: f32,
+) -> (Vec<(&Scene, &Episode, String)>, Vec<(&Scene, &Episode, String)>) {
+    let period = if holdout > 0.0 { (1.0 / holdout).round().max(2.0) as usize } else { usize::MAX };
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    let (mut train, mut held) = (Vec::new(), Vec::new());
+    for (path, scene) in scenes {
+        let k = seen.entry(scene.subject.clone()).or_default();
+        let to_held = period != usize::MAX && *k % period == period - 1;
+        *k += 1;
+        for e in &scene.episodes {
+            if e.goals.is_empty() {
+                continue;
+            }
+            let name = format!("{}#{}", path.display(), e.index);
+            if to_held { held.push((scene, e, name)) } else { train.push((scene, e, name)) }
+        }
+    }
+    (train, held)
+}
+
+/// The encoder's embeddings of every command in `scenes` and all their paraphrases.
+pub struct Texts {
+    pub identity: String,
+    pub dim: usize,
+    pub embeddings: HashMap<String, Vec<f32>>,
+    pub paraphrases: Paraphrases,
+}
+
+pub fn texts(scenes: &[(PathBuf, Scene)]) -> anyhow::Result<Texts> {
+    let paraphrases = Paraphrases::load(None)?;
+    let mut enc = CachedEncoder::new(Box::new(MiniLm::new()?));
+    let mut all: Vec<String> = scenes
+        .iter()
+        .flat_map(|(_, s)| s.episodes.iter().flat_map(|e| e.commands.iter().map(|(_, t)| t.clone())))
+        .collect();
+    all.sort();
+    all.dedup();
+    let mut every: Vec<String> = Vec::new();
+    for t in &all {
+        every.push(t.clone());
+        every.extend(paraphrases.of(t).iter().map(|s| s.to_string()));
+    }
+    every.sort();
+    every.dedup();
+    let refs: Vec<&str> = every.iter().map(String::as_str).collect();
+    enc.warm(&refs)?;
+    let mut embeddings = HashMap::new();
+    for t in &every {
+        embeddings.insert(t.clone(), enc.embed(Some(t))?);
+    }
+    Ok(Texts { identity: enc.identity(), dim: enc.dim(), embeddings, paraphrases })
+}
+
+/// The policy's input layout for this simulator and encoder.
+pub fn layout(setup: &Setup, texts: &Texts) -> NavLayout {
+    let g = &setup.sim_cfg.obstacle_map;
+    NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny)
+}
+
+/// The nav and planner configs.
+pub fn configs(path: Option<&Path>, sets: &[String]) -> anyhow::Result<(NavConfig, PlannerConfig)> {
+    Ok((config::load::<NavConfig>(path, sets)?.value, config::load::<PlannerConfig>(None, &[])?.value))
+}
+
+// Keep the trait in scope for `identity`/`dim` on boxed encoders.
+#[allow(unused_imports)]
+use TextEncoder as _;

@@ -1,0 +1,94 @@
+//! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger
+//! or BC on the sessions of a data directory, with a progress line per round.
+
+use super::SetupArgs;
+use super::nav_common::{configs, layout, load_scenes, split, texts};
+use crate::locomotion::policy::tracker_factory;
+use crate::nav::rollout::RolloutSetup;
+use crate::nav::train::{Method, train};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct NavArgs {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// lure (DAgger + progressive goal cueing), dagger (no cueing) or bc (demonstrations only).
+    #[arg(long, value_enum, default_value_t = Method::Lure)]
+    pub method: Method,
+    /// Sessions (searched recursively for .mcap), e.g. the default data set data/sessions.
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Subjects whose sessions to use (repeatable) [default: 1, the main demonstrator].
+    #[arg(long = "subject", default_values_t = vec!["1".to_string()])]
+    pub subjects: Vec<String>,
+    /// The policy file (safetensors; FILE.json beside it).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Navigation config [default: configs/nav.toml, else the embedded copy].
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a navigation-config value: `--nset dagger_iterations=2`.
+    #[arg(long = "nset", value_name = "KEY=VALUE")]
+    pub nsets: Vec<String>,
+    /// The robots' velocity tracker [default: the shipped learned tracker, else the trot controller].
+    #[arg(long, value_name = "FILE")]
+    pub tracker: Option<PathBuf>,
+}
+
+pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
+    crate::nn::use_one_thread_unless_set();
+    let t0 = Instant::now();
+    let setup = a.setup.load()?;
+    let (cfg, planner) = configs(a.config.as_deref(), &a.nsets)?;
+    let scenes = load_scenes(&a.data, &a.subjects)?;
+    let (train_eps, held) = split(&scenes, cfg.holdout);
+    anyhow::ensure!(!train_eps.is_empty(), "--data {}: no episodes with goals to train on", a.data.display());
+    let texts = texts(&scenes)?;
+    let layout = layout(&setup, &texts);
+    let tracker = tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model);
+    eprintln!(
+        "train nav --method {}: {} training episodes ({} held out) from {} sessions; {} texts embedded by {}; robots' tracker: {}",
+        a.method.name(),
+        train_eps.len(),
+        held.len(),
+        scenes.len(),
+        texts.embeddings.len(),
+        texts.identity,
+        tracker()?.name()
+    );
+    let rs = RolloutSetup {
+        setup: &setup,
+        planner: &planner,
+        cfg: &cfg,
+        layout: &layout,
+        tracker: &tracker,
+        embeddings: &texts.embeddings,
+        paraphrases: &texts.paraphrases,
+    };
+    let (mut policy, rounds) = train(&rs, &train_eps, a.method, |r| {
+        eprintln!(
+            "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2, {:.0} s",
+            r.round + 1,
+            cfg.dagger_iterations.max(1),
+            r.rows,
+            r.train_loss,
+            r.val_loss,
+            r.wall_s
+        );
+    })?;
+    policy.meta.record = serde_json::json!({
+        "config": cfg,
+        "data": a.data,
+        "subjects": a.subjects,
+        "training_episodes": train_eps.len(),
+        "held_out_episodes": held.len(),
+        "rounds": rounds,
+        "wall_s": t0.elapsed().as_secs_f64(),
+        "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
+    });
+    policy.save(&a.out)?;
+    eprintln!("wrote {} ({:.0} s)", a.out.display(), t0.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}

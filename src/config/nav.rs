@@ -1,0 +1,108 @@
+//! Training and evaluating the navigation module (`configs/nav.toml`; paper IV-C to IV-E, V-B, V-C and
+//! its appendix).
+
+use super::ConfigFile;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavConfig {
+    /// Seed of every draw. Default 1.
+    pub seed: u64,
+    /// Hidden layers of the policy MLP. Default [256, 128].
+    pub hidden: Vec<usize>,
+    /// The local expert's goal is clipped to this distance, m. Default 1.5.
+    pub max_goal_m: f32,
+    /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
+    pub reach_m: f32,
+    /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
+    pub cue_probability: f32,
+    /// Gesture keypoint noise, m (paper: N(0, 0.01)). Default 0.01.
+    pub gesture_noise_m: f32,
+    /// Each of gesture and speech dropped with this probability per episode (the ablation). Default 0.
+    pub modality_dropout: f32,
+    /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 4.
+    pub dagger_iterations: usize,
+    /// Robots per training episode in a DAgger round. Default 2.
+    pub robots_per_episode: usize,
+    /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 4.
+    pub epochs: usize,
+    /// Minibatch size. Default 512.
+    pub batch: usize,
+    /// Adam learning rate. Default 1e-3.
+    pub learning_rate: f64,
+    /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 200000.
+    pub max_rows: usize,
+    /// A rollout ends after this many times its episode's length. Default 2.
+    pub time_limit_factor: f32,
+    /// Pushes: a base velocity change up to this, m/s, about every `push_interval_s`. Default 0.5.
+    pub push_max_mps: f32,
+    pub push_interval_s: f32,
+    /// Terrain scale factors drawn per training episode (paper: [0.75, 1.25]). Default [0.75, 1.25].
+    pub terrain_scale: [f32; 2],
+    /// Evaluation: the terrain scale factors (paper: five) and robots per episode (paper: 20).
+    pub eval_scales: Vec<f32>,
+    pub eval_robots: usize,
+    /// Share of the sessions (per subject, by file) held out from training for the held-out evaluation.
+    /// Default 0.2.
+    pub holdout: f32,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            hidden: vec![256, 128],
+            max_goal_m: 1.5,
+            reach_m: 0.3,
+            cue_probability: 0.5,
+            gesture_noise_m: 0.01,
+            modality_dropout: 0.0,
+            dagger_iterations: 4,
+            robots_per_episode: 2,
+            epochs: 4,
+            batch: 512,
+            learning_rate: 1e-3,
+            max_rows: 200_000,
+            time_limit_factor: 2.0,
+            push_max_mps: 0.5,
+            push_interval_s: 3.0,
+            terrain_scale: [0.75, 1.25],
+            eval_scales: vec![0.8, 0.9, 1.0, 1.1, 1.2],
+            eval_robots: 20,
+            holdout: 0.2,
+        }
+    }
+}
+
+impl ConfigFile for NavConfig {
+    const NAME: &'static str = "nav";
+    const DEFAULT_PATH: &'static str = "configs/nav.toml";
+    const EMBEDDED: &'static str = include_str!("../../configs/nav.toml");
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, m: &str| Err((k.to_string(), m.to_string()));
+        if self.hidden.is_empty() {
+            return bad("hidden", "expected at least one hidden layer");
+        }
+        if self.batch == 0 || self.robots_per_episode == 0 || self.eval_robots == 0 {
+            return bad("batch", "batch, robots_per_episode and eval_robots must be at least 1");
+        }
+        for (k, p) in [
+            ("cue_probability", self.cue_probability),
+            ("modality_dropout", self.modality_dropout),
+            ("holdout", self.holdout),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return bad(k, "expected a probability in [0, 1]");
+            }
+        }
+        if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
+            return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");
+        }
+        if self.eval_scales.is_empty() || self.eval_scales.iter().any(|s| !(*s > 0.0)) {
+            return bad("eval_scales", "expected positive scale factors");
+        }
+        Ok(())
+    }
+}

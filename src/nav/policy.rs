@@ -1,0 +1,219 @@
+//! The navigation policy pi_g(c, x, rho) -> g (paper III): from the gesture command m, the embedding of
+//! the verbal command in force, the binary obstacle map and the robot's state, the goal (x, y) in the
+//! gravity-aligned robot frame. An MLP (candle) saved as safetensors with its input layout and the text
+//! encoder's identity beside it (`FILE.json`), so a policy never meets inputs it was not trained on.
+
+use crate::geom::{Pose, Vec3};
+use crate::interaction::{GESTURE_DIM, gesture_command};
+use crate::log::HumanMsg;
+use crate::nn::Mlp;
+use anyhow::Context;
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What the policy reads, in order: gesture, text embedding, obstacle map (row-major, x then y), state.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NavLayout {
+    pub gesture_dim: usize,
+    pub text_dim: usize,
+    /// The text encoder's identity ([`crate::interaction::text::TextEncoder::identity`]).
+    pub encoder: String,
+    pub map_nx: usize,
+    pub map_ny: usize,
+    /// Base velocity (x, y) in the gravity-aligned frame and yaw rate.
+    pub state_dim: usize,
+}
+
+pub const STATE_DIM: usize = 3;
+
+impl NavLayout {
+    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize) -> Self {
+        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim: STATE_DIM }
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.gesture_dim + self.text_dim + self.map_nx * self.map_ny + self.state_dim
+    }
+
+    /// The first difference from `other`, as (field, this, other).
+    pub fn mismatch(&self, other: &NavLayout) -> Option<(&'static str, String, String)> {
+        let f = |n: &'static str, a: String, b: String| (a != b).then_some((n, a, b));
+        f("encoder", self.encoder.clone(), other.encoder.clone())
+            .or_else(|| f("text_dim", self.text_dim.to_string(), other.text_dim.to_string()))
+            .or_else(|| f("gesture_dim", self.gesture_dim.to_string(), other.gesture_dim.to_string()))
+            .or_else(|| f("map_nx", self.map_nx.to_string(), other.map_nx.to_string()))
+            .or_else(|| f("map_ny", self.map_ny.to_string(), other.map_ny.to_string()))
+            .or_else(|| f("state_dim", self.state_dim.to_string(), other.state_dim.to_string()))
+    }
+}
+
+/// One input row. `human` absent (not tracked): a zero gesture.
+#[allow(clippy::too_many_arguments)]
+pub fn input_row(
+    layout: &NavLayout,
+    human: Option<&HumanMsg>,
+    gesture_noise: Option<&mut dyn FnMut() -> f32>,
+    text: &[f32],
+    obstacle_map: &[u8],
+    world_from_base: &Pose,
+    linvel_world: Vec3,
+    yaw_rate: f32,
+    out: &mut Vec<f32>,
+) {
+    out.clear();
+    match human {
+        Some(h) => {
+            let mut h = h.clone();
+            if let Some(noise) = gesture_noise {
+                for k in [
+                    &mut h.left_shoulder_m,
+                    &mut h.left_elbow_m,
+                    &mut h.left_wrist_m,
+                    &mut h.right_shoulder_m,
+                    &mut h.right_elbow_m,
+                    &mut h.right_wrist_m,
+                ] {
+                    for c in k.iter_mut() {
+                        *c += noise();
+                    }
+                }
+            }
+            out.extend_from_slice(&gesture_command(&h, world_from_base));
+        }
+        None => out.extend(std::iter::repeat_n(0.0, GESTURE_DIM)),
+    }
+    out.extend(text.iter().copied().chain(std::iter::repeat(0.0)).take(layout.text_dim));
+    let cells = layout.map_nx * layout.map_ny;
+    out.extend(obstacle_map.iter().map(|c| f32::from(*c)).chain(std::iter::repeat(0.0)).take(cells));
+    let heading = crate::geom::yaw_frame(world_from_base).rotation;
+    let v = heading.inverse() * linvel_world;
+    out.extend_from_slice(&[v.x, v.y, yaw_rate]);
+}
+
+/// What is saved beside the weights.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct NavMeta {
+    pub layout: NavLayout,
+    pub hidden: Vec<usize>,
+    /// How it was trained: lure, dagger, bc or gail.
+    pub method: String,
+    /// Free-form training record (config, data, losses, wall time).
+    #[serde(default)]
+    pub record: serde_json::Value,
+}
+
+/// The policy network.
+pub struct NavPolicy {
+    pub meta: NavMeta,
+    pub varmap: VarMap,
+    pub mlp: Mlp,
+}
+
+fn side(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".json");
+    PathBuf::from(s)
+}
+
+impl NavPolicy {
+    pub fn new(layout: NavLayout, hidden: &[usize], method: &str) -> anyhow::Result<Self> {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let mlp = Mlp::new(layout.input_dim(), hidden, 2, vb.pp("nav")).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let meta = NavMeta { layout, hidden: hidden.to_vec(), method: method.into(), record: serde_json::Value::Null };
+        Ok(Self { meta, varmap, mlp })
+    }
+
+    /// Goals (x, y) for `n` input rows.
+    pub fn predict(&self, rows: &[f32], n: usize) -> anyhow::Result<Vec<[f32; 2]>> {
+        let d = self.meta.layout.input_dim();
+        anyhow::ensure!(rows.len() == n * d, "nav policy: {} inputs for {n} rows of {d}", rows.len());
+        let x = Tensor::from_slice(rows, (n, d), &Device::Cpu)?;
+        let y = self.mlp.forward(&x)?.to_vec2::<f32>()?;
+        Ok(y.into_iter().map(|r| [r[0], r[1]]).collect())
+    }
+
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        self.varmap
+            .save(path)
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("writing {}", path.display()))?;
+        let json = side(path);
+        std::fs::write(&json, serde_json::to_string_pretty(&self.meta)?)
+            .with_context(|| format!("writing {}", json.display()))?;
+        Ok(())
+    }
+
+    /// Loads a policy, refusing one whose inputs differ from `expected` (naming the field).
+    pub fn load(path: &Path, expected: &NavLayout) -> anyhow::Result<Self> {
+        let json = side(path);
+        let text = std::fs::read_to_string(&json)
+            .with_context(|| format!("nav policy {}: reading its description {}", path.display(), json.display()))?;
+        let meta: NavMeta = serde_json::from_str(&text).with_context(|| {
+            format!("nav policy {}: {} is not a nav policy description", path.display(), json.display())
+        })?;
+        if let Some((field, theirs, ours)) = meta.layout.mismatch(expected) {
+            anyhow::bail!(
+                "nav policy {} was trained on other inputs: layout.{field} is `{theirs}` there, `{ours}` here",
+                path.display()
+            );
+        }
+        let mut p = Self::new(meta.layout.clone(), &meta.hidden, &meta.method)?;
+        p.varmap.load(path).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| {
+            format!("nav policy {}: loading weights (wrong shapes or a damaged file?)", path.display())
+        })?;
+        p.meta = meta;
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout() -> NavLayout {
+        NavLayout::new("test-encoder v1".into(), 8, 5, 4)
+    }
+
+    #[test]
+    fn input_rows_have_the_layout_and_units() {
+        let l = layout();
+        let mut out = Vec::new();
+        let pose =
+            Pose::from_parts(Vec3::new(1.0, 0.0, 0.3), crate::geom::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
+        input_row(&l, None, None, &[1.0; 8], &[1u8; 20], &pose, Vec3::new(0.0, 0.5, 0.0), 0.2, &mut out);
+        assert_eq!(out.len(), l.input_dim());
+        assert_eq!(&out[..18], &[0.0; 18]);
+        assert_eq!(&out[18..26], &[1.0; 8]);
+        assert_eq!(&out[26..46], &[1.0; 20]);
+        // Moving along world +y while facing +y: forward in the robot frame.
+        let s = &out[46..];
+        assert!((s[0] - 0.5).abs() < 1e-5 && s[1].abs() < 1e-5 && (s[2] - 0.2).abs() < 1e-6, "{s:?}");
+    }
+
+    #[test]
+    fn save_load_round_trip_and_mismatches_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("nav.safetensors");
+        let p = NavPolicy::new(layout(), &[16], "bc").unwrap();
+        p.save(&path).unwrap();
+        let row = vec![0.3; layout().input_dim()];
+        let q = NavPolicy::load(&path, &layout()).unwrap();
+        assert_eq!(p.predict(&row, 1).unwrap(), q.predict(&row, 1).unwrap());
+        let mut other = layout();
+        other.encoder = "e5-base".into();
+        let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
+        assert!(e.contains("layout.encoder") && e.contains("e5-base"), "{e}");
+        let mut other = layout();
+        other.map_nx = 21;
+        let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
+        assert!(e.contains("layout.map_nx"), "{e}");
+        let e = NavPolicy::load(&dir.path().join("missing.safetensors"), &layout()).err().unwrap();
+        assert!(format!("{e:#}").contains("missing.safetensors.json"), "{e:#}");
+    }
+}

@@ -1,0 +1,276 @@
+//! Robots driven through a reconstructed episode in the simulator, by the local expert, the policy, or
+//! a mixture: what DAgger rolls out and labels (IV-C) and what the evaluation measures (V-C). The scene
+//! can be scaled (terrain scaling, IV-C and V-C): obstacle positions and footprints, goals and the
+//! recorded trajectory scale about the episode's start; the person moves with the layout.
+
+use super::cueing::{Cueing, Timeline, expert_goal};
+use super::data::Dataset;
+use super::policy::{NavLayout, NavPolicy, input_row};
+use crate::cli::Setup;
+use crate::config::{NavConfig, ObstacleConfig, PlannerConfig, SceneConfig};
+use crate::geom::{Pose, Vec3, yaw_frame};
+use crate::locomotion::VelocityTracker;
+use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
+use crate::rng::Rng;
+use crate::scene::{Episode, Scene};
+use crate::sim::{PhysicalParams, SimWorld};
+use std::collections::HashMap;
+
+/// An episode ready to simulate, at one terrain scale.
+#[derive(Debug, Clone)]
+pub struct NavEpisode {
+    pub name: String,
+    pub scenario: String,
+    pub scale: f32,
+    pub terrain: SceneConfig,
+    pub obstacles: Vec<(ObstacleConfig, bool)>,
+    pub start: Pose,
+    pub start_joints: Option<[f32; 12]>,
+    pub timeline: Timeline,
+    /// The recorded base trajectory, one point per cue.
+    pub reference: Vec<Vec3>,
+}
+
+fn scale_obstacle(o: &ObstacleConfig, about: Vec3, s: f32) -> ObstacleConfig {
+    let at = |p: [f32; 2]| [about.x + s * (p[0] - about.x), about.y + s * (p[1] - about.y)];
+    match o {
+        ObstacleConfig::Box { position_m, size_m, yaw_rad } => ObstacleConfig::Box {
+            position_m: at(*position_m),
+            size_m: [size_m[0] * s, size_m[1] * s, size_m[2]],
+            yaw_rad: *yaw_rad,
+        },
+        ObstacleConfig::Cylinder { position_m, radius_m, height_m } => {
+            ObstacleConfig::Cylinder { position_m: at(*position_m), radius_m: radius_m * s, height_m: *height_m }
+        }
+        ObstacleConfig::Tire { position_m, outer_radius_m, width_m, height_m } => ObstacleConfig::Tire {
+            position_m: at(*position_m),
+            outer_radius_m: outer_radius_m * s,
+            width_m: width_m * s,
+            height_m: *height_m,
+        },
+    }
+}
+
+impl NavEpisode {
+    pub fn new(scene: &Scene, e: &Episode, scale: f32, name: String) -> Self {
+        let about = e.start_pose.translation;
+        let sp = |p: Vec3| Vec3::new(about.x + scale * (p.x - about.x), about.y + scale * (p.y - about.y), p.z);
+        let obstacles: Vec<(ObstacleConfig, bool)> =
+            scene.obstacles.iter().map(|o| (scale_obstacle(&o.shape, about, scale), o.distractor)).collect();
+        let terrain = SceneConfig {
+            name: format!("{name} x{scale}"),
+            obstacles: obstacles.iter().map(|(o, _)| o.clone()).collect(),
+            ..scene.terrain.clone()
+        };
+        let mut timeline = Timeline::from_episode(e);
+        for c in &mut timeline.cues {
+            c.goal = sp(c.goal);
+            if let Some(h) = c.human.as_mut() {
+                // The person moves with the layout, keeping their posture.
+                let p = Vec3::from_array(h.pelvis_m);
+                let d = sp(p) - p;
+                for k in [
+                    &mut h.left_shoulder_m,
+                    &mut h.left_elbow_m,
+                    &mut h.left_wrist_m,
+                    &mut h.right_shoulder_m,
+                    &mut h.right_elbow_m,
+                    &mut h.right_wrist_m,
+                    &mut h.pelvis_m,
+                ] {
+                    k[0] += d.x;
+                    k[1] += d.y;
+                }
+            }
+        }
+        // The recorded trajectory, sampled at the cues' times.
+        let reference = timeline
+            .cues
+            .iter()
+            .map(|c| {
+                let i = e.trajectory.partition_point(|(t, _)| *t <= c.t_ns).saturating_sub(1);
+                e.trajectory.get(i).map_or(about, |(_, p)| sp(*p))
+            })
+            .collect();
+        Self {
+            name,
+            scenario: e.scenario.clone(),
+            scale,
+            terrain,
+            obstacles,
+            start: e.start_pose,
+            start_joints: e.start_joints_rad,
+            timeline,
+            reference,
+        }
+    }
+}
+
+/// Who drives the robots.
+#[derive(Clone, Copy)]
+pub enum Driver<'a> {
+    Expert,
+    Policy(&'a NavPolicy),
+}
+
+/// What rollouts share.
+pub struct RolloutSetup<'a> {
+    pub setup: &'a Setup,
+    pub planner: &'a PlannerConfig,
+    pub cfg: &'a NavConfig,
+    pub layout: &'a NavLayout,
+    pub tracker: &'a (dyn Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Sync),
+    /// Embeddings of every text that can occur (commands and paraphrases).
+    pub embeddings: &'a HashMap<String, Vec<f32>>,
+    pub paraphrases: &'a crate::interaction::paraphrase::Paraphrases,
+}
+
+/// What a rollout returns.
+pub struct RolloutOut {
+    /// Visited states with the expert's labels (when collecting).
+    pub data: Dataset,
+    /// Per robot, its base position once per navigation step.
+    pub trajectories: Vec<Vec<Vec3>>,
+    /// Per robot, whether it touched an obstacle that must not be touched (a tire).
+    pub touched_tire: Vec<bool>,
+}
+
+struct Goals(Vec<Option<Vec3>>);
+
+impl GoalSource for Goals {
+    fn goal(&mut self, _world: &SimWorld, robot: usize) -> Option<Vec3> {
+        self.0.get(robot).copied().flatten()
+    }
+}
+
+/// Options of one rollout.
+pub struct RolloutOptions {
+    pub robots: usize,
+    pub cue_probability: f32,
+    /// Augment (keypoint noise, paraphrases, modality dropout, pushes): training.
+    pub augment: bool,
+    pub collect: bool,
+    /// Steps to keep going once the timeline has ended (holding its last cue).
+    pub extra_steps: usize,
+    pub seed: u64,
+}
+
+/// Drives `opt.robots` robots through `ep`.
+pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &RolloutOptions) -> anyhow::Result<RolloutOut> {
+    let s = rs.setup;
+    let n = opt.robots.max(1);
+    let mut world = SimWorld::new(&s.sim_cfg, &s.robot_cfg, s.model.clone(), &ep.terrain);
+    for _ in 0..n {
+        let i = world.add_robot(ep.start, PhysicalParams::nominal(&s.robot_cfg));
+        world.reset_robot_with_joints(i, ep.start, ep.start_joints.as_ref());
+    }
+    let trackers = (0..n).map(|_| (rs.tracker)()).collect::<anyhow::Result<Vec<_>>>()?;
+    let mut lp = ClosedLoop::new(world, trackers, rs.planner.clone());
+    let mut rngs: Vec<Rng> = (0..n).map(|i| Rng::fork(opt.seed, i as u64)).collect();
+    let mut cueing: Vec<Cueing> = (0..n).map(|_| Cueing::new(opt.cue_probability, rs.cfg.reach_m)).collect();
+    // Per robot and episode: the wording of each command, and which modalities are dropped.
+    let mut wording: Vec<HashMap<String, String>> = vec![HashMap::new(); n];
+    let drop: Vec<(bool, bool)> = rngs
+        .iter_mut()
+        .map(|r| {
+            let p = if opt.augment { rs.cfg.modality_dropout } else { 0.0 };
+            (r.unit() < p, r.unit() < p)
+        })
+        .collect();
+    let mut next_push: Vec<f64> = rngs.iter_mut().map(|r| f64::from(r.exponential(rs.cfg.push_interval_s))).collect();
+    let limit = (ep.timeline.len() as f32 * rs.cfg.time_limit_factor).ceil() as usize + opt.extra_steps;
+    let mut out = RolloutOut {
+        data: Dataset::new(rs.layout.input_dim()),
+        trajectories: vec![Vec::new(); n],
+        touched_tire: vec![false; n],
+    };
+    let has_tires = ep.obstacles.iter().any(|(o, _)| matches!(o, ObstacleConfig::Tire { .. }));
+    let zeros = vec![0.0f32; rs.layout.text_dim];
+    let mut done_at: Vec<Option<usize>> = vec![None; n];
+    let mut row = Vec::new();
+    let mut rows = Vec::with_capacity(n * rs.layout.input_dim());
+    for step in 0..limit {
+        rows.clear();
+        let mut labels = Vec::with_capacity(n);
+        let mut poses = Vec::with_capacity(n);
+        for i in 0..n {
+            let st = lp.world.state(i);
+            let pose = st.world_from_base;
+            out.trajectories[i].push(pose.translation);
+            if has_tires && lp.world.touches_obstacle(i) {
+                out.touched_tire[i] = true;
+            }
+            let Some(cue) = cueing[i].current(&ep.timeline) else { anyhow::bail!("episode {} has no goals", ep.name) };
+            let text = cue.command.as_deref().map(|c| {
+                if opt.augment {
+                    let r = &mut rngs[i];
+                    wording[i].entry(c.to_string()).or_insert_with(|| rs.paraphrases.draw(c, r).to_string()).clone()
+                } else {
+                    c.to_string()
+                }
+            });
+            let emb = match (&text, drop[i].1) {
+                (Some(t), false) => rs.embeddings.get(t).map_or(zeros.as_slice(), |v| v.as_slice()),
+                _ => zeros.as_slice(),
+            };
+            let human = if drop[i].0 { None } else { cue.human.as_ref() };
+            let sigma = if opt.augment { rs.cfg.gesture_noise_m } else { 0.0 };
+            let r = &mut rngs[i];
+            let mut noise = || sigma * r.normal();
+            let map = lp.world.obstacle_map(i);
+            input_row(
+                rs.layout,
+                human,
+                Some(&mut noise),
+                emb,
+                &map,
+                &pose,
+                st.base_linvel_world,
+                st.base_angvel_world.z,
+                &mut row,
+            );
+            rows.extend_from_slice(&row);
+            let label = expert_goal(&pose, cue.goal, rs.cfg.max_goal_m);
+            if opt.collect {
+                out.data.push(&row, label);
+            }
+            labels.push(label);
+            poses.push(pose);
+        }
+        let goals_in_base: Vec<[f32; 2]> = match driver {
+            Driver::Expert => labels.clone(),
+            Driver::Policy(p) => p.predict(&rows, n)?,
+        };
+        let goals = poses
+            .iter()
+            .zip(&goals_in_base)
+            .map(|(pose, g)| {
+                let g = if g[0].is_finite() && g[1].is_finite() { *g } else { [0.0, 0.0] };
+                Some(yaw_frame(pose).transform_point(Vec3::new(g[0], g[1], 0.0)))
+            })
+            .collect();
+        if opt.augment {
+            let t = lp.world.time_s();
+            for i in 0..n {
+                if t >= next_push[i] {
+                    let r = &mut rngs[i];
+                    let a = r.uniform(-std::f32::consts::PI, std::f32::consts::PI);
+                    let m = r.uniform(0.0, rs.cfg.push_max_mps);
+                    lp.world.push(i, Vec3::new(m * a.cos(), m * a.sin(), 0.0));
+                    next_push[i] = t + f64::from(r.exponential(rs.cfg.push_interval_s));
+                }
+            }
+        }
+        lp.nav_step(&mut Goals(goals));
+        for i in 0..n {
+            let pos = lp.world.state(i).world_from_base.translation;
+            if cueing[i].advance(&ep.timeline, pos, &mut rngs[i]) && done_at[i].is_none() {
+                done_at[i] = Some(step);
+            }
+        }
+        if done_at.iter().all(|d| d.is_some_and(|s| step >= s + opt.extra_steps)) {
+            break;
+        }
+    }
+    Ok(out)
+}
