@@ -22,7 +22,7 @@ pub struct Args {
     /// Robots per episode and scale in the evaluation.
     #[arg(long, default_value_t = 2)]
     pub robots: usize,
-    /// The robots' tracker: a file, or `trot` [default: the shipped learned tracker].
+    /// The robots' learned tracker: a file, or `learned` for the shipped one [default: the trot controller].
     #[arg(long)]
     pub tracker: Option<String>,
 }

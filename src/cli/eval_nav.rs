@@ -34,7 +34,7 @@ pub struct NavEvalArgs {
     pub config: Option<PathBuf>,
     #[arg(long = "nset", value_name = "KEY=VALUE")]
     pub nsets: Vec<String>,
-    /// The robots' velocity tracker [default: the shipped learned tracker].
+    /// The robots' learned velocity tracker (a file, or `learned` for the shipped one) [default: the trot controller].
     #[arg(long, value_name = "FILE")]
     pub tracker: Option<PathBuf>,
     /// Print JSON.

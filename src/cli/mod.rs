@@ -9,7 +9,7 @@ mod demo;
 mod eval;
 mod eval_nav;
 mod inspect;
-mod nav_common;
+pub mod nav_common;
 mod sim;
 mod train;
 mod train_nav;

@@ -93,6 +93,7 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
     let mut env = TrackerEnv::new(&cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;
     let mut ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).map_err(brief)?;
+    crate::nn::seeded_init(&ac.varmap, cfg.seed).map_err(brief)?;
     if cfg.gait_prior != crate::config::GaitPrior::None {
         // Start as the prior: corrections begin at zero.
         ac.zero_actor_output().map_err(brief)?;

@@ -32,7 +32,7 @@ pub struct NavArgs {
     /// Override a navigation-config value: `--nset dagger_iterations=2`.
     #[arg(long = "nset", value_name = "KEY=VALUE")]
     pub nsets: Vec<String>,
-    /// The robots' velocity tracker [default: the shipped learned tracker, else the trot controller].
+    /// The robots' learned velocity tracker (a file, or `learned` for the shipped one) [default: the trot controller].
     #[arg(long, value_name = "FILE")]
     pub tracker: Option<PathBuf>,
 }
@@ -69,12 +69,13 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     };
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, |r| {
         eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2, {:.0} s",
-            r.round + 1,
+            "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",
+            r.round,
             cfg.dagger_iterations.max(1),
             r.rows,
             r.train_loss,
             r.val_loss,
+            r.on_policy_val_loss,
             r.wall_s
         );
     })?;

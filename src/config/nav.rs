@@ -23,6 +23,9 @@ pub struct NavConfig {
     pub modality_dropout: f32,
     /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 4.
     pub dagger_iterations: usize,
+    /// DAgger's mixture: in round k the expert drives each step with probability dagger_beta^k (0: the
+    /// policy alone). Default 0.5.
+    pub dagger_beta: f32,
     /// Robots per training episode in a DAgger round. Default 2.
     pub robots_per_episode: usize,
     /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 4.
@@ -59,6 +62,7 @@ impl Default for NavConfig {
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
             dagger_iterations: 4,
+            dagger_beta: 0.5,
             robots_per_episode: 2,
             epochs: 4,
             batch: 512,

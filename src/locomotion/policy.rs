@@ -113,22 +113,23 @@ impl VelocityTracker for PolicyTracker {
 /// The shipped learned tracker, relative to the working directory (the repository).
 pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 
-/// Makes robots' trackers: `policy` (a file, or `trot` for the model-based trot controller), else the
-/// shipped learned tracker if present, else the trot controller.
+/// Makes robots' trackers: the learned tracker in `policy` (`learned`: the shipped one), else the
+/// model-based trot controller. The trot controller is the default where robots must pass between tires:
+/// it passes the evaluation's tire gap (100%) where the shipped learned tracker does not (0%); the learned
+/// tracker climbs 0.15 m boxes (the trot none).
 pub fn tracker_factory(
     policy: Option<std::path::PathBuf>,
     sim: &SimConfig,
     model: &Arc<RobotModel>,
 ) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
-    let policy = policy.or_else(|| {
-        let shipped = std::path::PathBuf::from(SHIPPED_TRACKER);
-        shipped.is_file().then_some(shipped)
-    });
+    let policy = policy
+        .filter(|p| p.as_os_str() != "trot")
+        .map(|p| if p.as_os_str() == "learned" { std::path::PathBuf::from(SHIPPED_TRACKER) } else { p });
     let (sim, model) = (sim.clone(), model.clone());
     move || -> anyhow::Result<Box<dyn VelocityTracker>> {
         Ok(match &policy {
-            Some(p) if p.as_os_str() != "trot" => Box::new(PolicyTracker::load(p, &sim, &model)?),
-            _ => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim))),
+            Some(p) => Box::new(PolicyTracker::load(p, &sim, &model)?),
+            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim))),
         })
     }
 }

@@ -118,10 +118,12 @@ fn side(path: &Path) -> PathBuf {
 }
 
 impl NavPolicy {
-    pub fn new(layout: NavLayout, hidden: &[usize], method: &str) -> anyhow::Result<Self> {
+    /// A new policy, its weights drawn from `seed`.
+    pub fn new(layout: NavLayout, hidden: &[usize], method: &str, seed: u64) -> anyhow::Result<Self> {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let mlp = Mlp::new(layout.input_dim(), hidden, 2, vb.pp("nav")).map_err(|e| anyhow::anyhow!("{e}"))?;
+        crate::nn::seeded_init(&varmap, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
         let meta = NavMeta { layout, hidden: hidden.to_vec(), method: method.into(), record: serde_json::Value::Null };
         Ok(Self { meta, varmap, mlp })
     }
@@ -163,7 +165,7 @@ impl NavPolicy {
                 path.display()
             );
         }
-        let mut p = Self::new(meta.layout.clone(), &meta.hidden, &meta.method)?;
+        let mut p = Self::new(meta.layout.clone(), &meta.hidden, &meta.method, 0)?;
         p.varmap.load(path).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| {
             format!("nav policy {}: loading weights (wrong shapes or a damaged file?)", path.display())
         })?;
@@ -200,7 +202,7 @@ mod tests {
     fn save_load_round_trip_and_mismatches_are_named() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("nav.safetensors");
-        let p = NavPolicy::new(layout(), &[16], "bc").unwrap();
+        let p = NavPolicy::new(layout(), &[16], "bc", 1).unwrap();
         p.save(&path).unwrap();
         let row = vec![0.3; layout().input_dim()];
         let q = NavPolicy::load(&path, &layout()).unwrap();

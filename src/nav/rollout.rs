@@ -111,6 +111,11 @@ impl NavEpisode {
 pub enum Driver<'a> {
     Expert,
     Policy(&'a NavPolicy),
+    /// DAgger's mixture: each step, each robot follows the expert with probability `beta`, else the policy.
+    Mixed {
+        policy: &'a NavPolicy,
+        beta: f32,
+    },
 }
 
 /// What rollouts share.
@@ -240,6 +245,15 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         let goals_in_base: Vec<[f32; 2]> = match driver {
             Driver::Expert => labels.clone(),
             Driver::Policy(p) => p.predict(&rows, n)?,
+            Driver::Mixed { policy, beta } => {
+                let mut g = policy.predict(&rows, n)?;
+                for (i, gi) in g.iter_mut().enumerate() {
+                    if rngs[i].unit() < beta {
+                        *gi = labels[i];
+                    }
+                }
+                g
+            }
         };
         let goals = poses
             .iter()

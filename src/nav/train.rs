@@ -83,17 +83,63 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
     }
 }
 
-/// One round's figures.
+/// One round's figures (round 0: the untrained policy).
 #[derive(Debug, Clone, Serialize)]
 pub struct Round {
     pub round: usize,
     pub rows: usize,
     pub train_loss: f32,
+    /// On the held-out episodes' demonstrations, m^2.
     pub val_loss: f32,
+    /// On the states the policy visits itself in the held-out episodes, against the local expert, m^2.
+    pub on_policy_val_loss: f32,
     pub wall_s: f64,
 }
 
+/// The policy rolled out (with `cue` cueing, no augmentation) over `episodes`, every visited state
+/// labelled by the local expert: the data DAgger aggregates, or (on held-out episodes) its validation set.
+fn on_policy(
+    rs: &RolloutSetup,
+    policy: &NavPolicy,
+    beta: f32,
+    episodes: &[&(&Scene, &Episode, String)],
+    cue: f32,
+    augment: bool,
+    seed: u64,
+) -> anyhow::Result<Dataset> {
+    let cfg = rs.cfg;
+    let sets: Vec<anyhow::Result<Dataset>> = episodes
+        .par_iter()
+        .enumerate()
+        .map(|(k, &&(scene, e, ref name))| {
+            let seed = seed ^ (k as u64).wrapping_mul(0x9e37_79b9);
+            let mut r = Rng::seed(seed);
+            let scale = if augment { r.in_range(cfg.terrain_scale) } else { 1.0 };
+            let ep = NavEpisode::new(scene, e, scale, name.clone());
+            let opt = RolloutOptions {
+                robots: if augment { cfg.robots_per_episode } else { 1 },
+                cue_probability: cue,
+                augment,
+                collect: true,
+                extra_steps: 0,
+                seed,
+            };
+            let driver = if beta > 0.0 { Driver::Mixed { policy, beta } } else { Driver::Policy(policy) };
+            Ok(rollout(rs, &ep, driver, &opt)?.data)
+        })
+        .collect();
+    let mut out = Dataset::new(rs.layout.input_dim());
+    for s in sets {
+        out.extend(s?);
+    }
+    Ok(out)
+}
+
 /// Trains a policy by `method` on `episodes` (each with its scene); `progress` sees each round.
+///
+/// Every fifth episode (when there are five) is held out to validate on, two ways: the demonstration
+/// loss (the policy on the recorded states) and the on-policy loss (the policy on the states it visits
+/// itself there, against the local expert: what DAgger minimises).
 pub fn train(
     rs: &RolloutSetup,
     episodes: &[(&Scene, &Episode, String)],
@@ -101,13 +147,10 @@ pub fn train(
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     let cfg = rs.cfg;
-    let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name())?;
+    let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
     let mut adam = Adam::new(cfg.learning_rate);
     let mut rng = Rng::fork(cfg.seed, 31);
     let t0 = std::time::Instant::now();
-    // Demonstrations: the BC data, the first aggregate of DAgger, and (without augmentation) the
-    // validation set every method is scored on.
-    // Every fifth episode (when there are five) is kept out of training to validate on.
     let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
     let mut demos = Dataset::new(rs.layout.input_dim());
     let mut val = Dataset::new(rs.layout.input_dim());
@@ -119,44 +162,43 @@ pub fn train(
             demo_rows(rs, scene, e, true, &mut r, &mut demos);
         }
     }
-    let episodes: Vec<_> = episodes.iter().enumerate().filter(|(k, _)| !is_val(*k)).map(|(_, e)| e).collect();
+    let (train_eps, val_eps): (Vec<_>, Vec<_>) = episodes.iter().enumerate().partition(|(k, _)| !is_val(*k));
+    let train_eps: Vec<_> = train_eps.into_iter().map(|(_, e)| e).collect();
+    let val_eps: Vec<_> = val_eps.into_iter().map(|(_, e)| e).collect();
+    let cue = if method == Method::Lure { cfg.cue_probability } else { 0.0 };
+    let on_policy_val = |p: &NavPolicy| -> anyhow::Result<f32> {
+        if val_eps.is_empty() {
+            return Ok(f32::NAN);
+        }
+        loss(p, &on_policy(rs, p, 0.0, &val_eps, cue, false, cfg.seed ^ 0xfeed)?)
+    };
     let mut data = demos.clone();
-    let mut rounds = Vec::new();
+    // Before any fitting: what the validation losses fall from.
+    let mut rounds = vec![Round {
+        round: 0,
+        rows: 0,
+        train_loss: f32::NAN,
+        val_loss: loss(&policy, &val)?,
+        on_policy_val_loss: on_policy_val(&policy)?,
+        wall_s: 0.0,
+    }];
     let n_rounds = cfg.dagger_iterations.max(1);
     for round in 0..n_rounds {
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
-            let cue = if method == Method::Lure { cfg.cue_probability } else { 0.0 };
-            let seeds: Vec<u64> = (0..episodes.len()).map(|k| cfg.seed ^ ((round as u64) << 32) ^ k as u64).collect();
-            let sets: Vec<anyhow::Result<Dataset>> = episodes
-                .par_iter()
-                .zip(seeds)
-                .map(|(&&(scene, e, ref name), seed)| {
-                    let mut r = Rng::seed(seed);
-                    let scale = r.in_range(cfg.terrain_scale);
-                    let ep = NavEpisode::new(scene, e, scale, name.clone());
-                    let opt = RolloutOptions {
-                        robots: cfg.robots_per_episode,
-                        cue_probability: cue,
-                        augment: true,
-                        collect: true,
-                        extra_steps: 0,
-                        seed,
-                    };
-                    Ok(rollout(rs, &ep, Driver::Policy(&policy), &opt)?.data)
-                })
-                .collect();
-            for s in sets {
-                data.extend(s?);
-            }
+            let seed = cfg.seed ^ ((round as u64) << 32);
+            // DAgger's mixture: the expert drives with probability beta = beta0^round.
+            let beta = cfg.dagger_beta.powi(round as i32);
+            data.extend(on_policy(rs, &policy, beta, &train_eps, cue, true, seed)?);
             data.cap(cfg.max_rows, &mut rng);
         }
         let train_loss = fit(&policy, &mut adam, &data, cfg.epochs, cfg.batch, &mut rng)?;
         let r = Round {
-            round,
+            round: round + 1,
             rows: data.len(),
             train_loss,
             val_loss: loss(&policy, &val)?,
+            on_policy_val_loss: on_policy_val(&policy)?,
             wall_s: t0.elapsed().as_secs_f64(),
         };
         progress(&r);

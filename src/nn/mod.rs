@@ -17,6 +17,32 @@ pub fn use_one_thread_unless_set() {
     }
 }
 
+/// Re-draws every variable of `varmap` from a seeded generator (candle's own initialisers are not
+/// seeded): weights and biases uniform in +-1/sqrt(fan_in), as PyTorch's linear layers; variables whose
+/// name contains `log_std` are left alone. Same seed, same network.
+pub fn seeded_init(varmap: &VarMap, seed: u64) -> Result<()> {
+    let data = varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    let mut rng = crate::rng::Rng::fork(seed, 0x5eed);
+    // The fan-in of a layer's bias is its weight's.
+    let fan_in = |name: &str| -> Option<usize> {
+        let w = name.strip_suffix(".bias").map(|p| format!("{p}.weight")).unwrap_or_else(|| name.to_string());
+        data.get(&w).and_then(|v| v.as_tensor().dims().get(1).copied())
+    };
+    for name in names {
+        if name.contains("log_std") {
+            continue;
+        }
+        let v = &data[name];
+        let n = v.as_tensor().elem_count();
+        let b = 1.0 / (fan_in(name).unwrap_or(1).max(1) as f32).sqrt();
+        let values: Vec<f32> = (0..n).map(|_| rng.uniform(-b, b)).collect();
+        v.set(&Tensor::from_vec(values, v.as_tensor().shape(), v.as_tensor().device())?)?;
+    }
+    Ok(())
+}
+
 /// A multilayer perceptron with ELU between layers.
 pub struct Mlp {
     layers: Vec<Linear>,

@@ -3,6 +3,7 @@ mod collect;
 mod config;
 mod log;
 mod mocap;
+mod nav;
 mod physics;
 mod robot;
 mod scene;

@@ -1,0 +1,110 @@
+//! The navigation module end to end on a few synthetic sessions: training by LURE and BC lowers the
+//! validation loss, the evaluation prints the contract's JSON and writes its report, and a policy is
+//! refused when its inputs differ.
+
+use super::util::repo;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn lure(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lure")).args(args).current_dir(repo()).output().unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    err
+}
+
+fn sessions(dir: &Path) -> String {
+    let data = dir.join("sessions");
+    let d = data.to_str().unwrap().to_string();
+    for scenario in ["come-here", "go-there"] {
+        ok(&lure(&["collect", "--synthetic", "--scenario", scenario, "--episodes", "5", "--quiet", "--out", &d]));
+    }
+    d
+}
+
+/// Per round (0: untrained), the validation loss `key` of a trained policy.
+fn val_losses(policy: &Path, key: &str) -> Vec<f64> {
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{}.json", policy.display())).unwrap()).unwrap();
+    meta["record"]["rounds"].as_array().unwrap().iter().map(|r| r[key].as_f64().unwrap()).collect()
+}
+
+#[test]
+fn training_lowers_the_validation_loss_and_evaluation_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = sessions(dir.path());
+    let lure_p = dir.path().join("lure.safetensors");
+    let bc_p = dir.path().join("bc.safetensors");
+    let small = ["--nset", "dagger_iterations=3", "--nset", "epochs=30", "--nset", "hidden=[64]"];
+    let mut args = vec!["train", "nav", "--method", "lure", "--data", &data, "--out", lure_p.to_str().unwrap()];
+    args.extend(small);
+    let err = ok(&lure(&args));
+    assert!(err.contains("round 3/3"), "{err}");
+    // DAgger's objective: the policy against the local expert on the states it visits itself, in held-out
+    // episodes.
+    let v = val_losses(&lure_p, "on_policy_val_loss");
+    assert_eq!(v.len(), 4, "untrained + 3 rounds");
+    assert!(v[3] < v[0], "LURE on-policy validation loss {v:?} must fall below the untrained policy's");
+    let mut args = vec!["train", "nav", "--method", "bc", "--data", &data, "--out", bc_p.to_str().unwrap()];
+    args.extend(small);
+    ok(&lure(&args));
+    let v = val_losses(&bc_p, "val_loss");
+    assert!(v[3] < v[1] && v[1] < v[0], "BC validation loss {v:?} must fall");
+
+    let report = dir.path().join("report");
+    let o = lure(&[
+        "eval",
+        "nav",
+        "--policy",
+        lure_p.to_str().unwrap(),
+        "--data",
+        &data,
+        "--robots",
+        "1",
+        "--json",
+        "--nset",
+        "eval_scales=[1.0]",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = &j["reports"][0];
+    assert_eq!(r["method"], "lure");
+    for k in ["success_rate", "navigation_error_m", "navigation_mse_m2"] {
+        assert!(r[k].is_number(), "{k}: {r}");
+    }
+    for s in ["come-here", "go-there"] {
+        assert!(r["scenarios"][s]["success_rate"].is_number() && r["scenarios"][s]["navigation_error_m"].is_number());
+    }
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("| come-here |") && md.contains("0.9715"), "{md}");
+    assert!(std::fs::read_to_string(report.join("fig6.svg")).unwrap().starts_with("<svg"));
+
+    // A policy trained with another encoder is refused, naming the field.
+    let meta_path = format!("{}.json", lure_p.display());
+    let meta = std::fs::read_to_string(&meta_path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    v["layout"]["encoder"] = "intfloat/e5-base-v2".into();
+    std::fs::write(&meta_path, serde_json::to_string(&v).unwrap()).unwrap();
+    let o = lure(&["eval", "nav", "--policy", lure_p.to_str().unwrap(), "--data", &data, "--robots", "1"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("layout.encoder") && err.contains("e5-base"), "{err}");
+}
+
+#[test]
+fn missing_data_and_policies_are_clear_errors() {
+    let o = lure(&["train", "nav", "--data", "no/such/dir", "--out", "/tmp/x.safetensors"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("lure collect --synthetic --dataset"));
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("s");
+    ok(&lure(&["collect", "--synthetic", "--scenario", "stop", "--episodes", "1", "--out", data.to_str().unwrap()]));
+    let o = lure(&["eval", "nav", "--policy", "no_such.safetensors", "--data", data.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no_such.safetensors.json"));
+}
