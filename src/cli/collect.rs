@@ -68,8 +68,8 @@ pub struct Args {
     /// s2/, s3/: 3 each), ignoring --scenario, --subject and --episodes.
     #[arg(long)]
     pub dataset: bool,
-    /// The simulated robot's learned tracker (a file from `lure train tracker`, or `learned` for the shipped
-    /// assets/policies/tracker.safetensors) [default: the model-based trot controller, which passes tire gaps].
+    /// The simulated robot's learned tracker (a file from `lure train tracker`, or `trot` for the model-based
+    /// trot controller) [default: the shipped assets/policies/tracker.safetensors].
     #[arg(long, value_name = "FILE")]
     pub policy: Option<PathBuf>,
     /// Synthetic: print only failed tries and the summary.

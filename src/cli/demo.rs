@@ -1,5 +1,5 @@
 //! `lure demo`: the whole pipeline at small scale on the embedded default, in minutes: synthetic luring
-//! sessions, the navigation policy trained by BC, DAgger and LURE, the paper's evaluation of each, the
+//! sessions, the navigation policy trained by BC, GAIL, DAgger and LURE, the paper's evaluation of each, the
 //! table printed and the report (markdown, JSON, bar chart) written.
 
 use super::{Cli, run_with};
@@ -22,7 +22,7 @@ pub struct Args {
     /// Robots per episode and scale in the evaluation.
     #[arg(long, default_value_t = 2)]
     pub robots: usize,
-    /// The robots' learned tracker: a file, or `learned` for the shipped one [default: the trot controller].
+    /// The robots' tracker: a file, or `trot` [default: the shipped learned tracker].
     #[arg(long)]
     pub tracker: Option<String>,
 }
@@ -59,7 +59,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let Some(t) = &a.tracker {
         tracker = vec!["--tracker", t];
     }
-    for method in ["bc", "dagger", "lure"] {
+    for method in ["bc", "gail", "dagger", "lure"] {
         let policy = format!("{out}/policies/{method}.safetensors");
         let mut args =
             vec!["train", "nav", "--method", method, "--data", &sessions, "--out", &policy, "--nset", &rounds];

@@ -34,7 +34,7 @@ pub struct NavEvalArgs {
     pub config: Option<PathBuf>,
     #[arg(long = "nset", value_name = "KEY=VALUE")]
     pub nsets: Vec<String>,
-    /// The robots' learned velocity tracker (a file, or `learned` for the shipped one) [default: the trot controller].
+    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
     #[arg(long, value_name = "FILE")]
     pub tracker: Option<PathBuf>,
     /// Print JSON.

@@ -29,7 +29,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// The whole pipeline at small scale: synthetic sessions, BC / DAgger / LURE training, evaluation, report.
+    /// The whole pipeline at small scale: synthetic sessions, BC / GAIL / DAgger / LURE training, evaluation, report.
     Demo(demo::Args),
     /// Run a scene headless with a scripted stand-then-trot pattern and print a summary (checks a URDF).
     Sim(sim::Args),

@@ -14,7 +14,7 @@ use std::time::Instant;
 pub struct NavArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
-    /// lure (DAgger + progressive goal cueing), dagger (no cueing) or bc (demonstrations only).
+    /// lure (DAgger + progressive goal cueing), dagger (no cueing), bc (demonstrations only) or gail.
     #[arg(long, value_enum, default_value_t = Method::Lure)]
     pub method: Method,
     /// Sessions (searched recursively for .mcap), e.g. the default data set data/sessions.
@@ -32,7 +32,7 @@ pub struct NavArgs {
     /// Override a navigation-config value: `--nset dagger_iterations=2`.
     #[arg(long = "nset", value_name = "KEY=VALUE")]
     pub nsets: Vec<String>,
-    /// The robots' learned velocity tracker (a file, or `learned` for the shipped one) [default: the trot controller].
+    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
     #[arg(long, value_name = "FILE")]
     pub tracker: Option<PathBuf>,
 }

@@ -1,6 +1,6 @@
 //! The navigation evaluation protocol (paper V-C): every episode, reset to its recorded start, at each
 //! terrain scale factor with N robots, driven by the policy with cueing off (the interaction replays on
-//! the simulation clock, then its last cue holds for a few seconds); success by the scenario's criterion
+//! the simulation clock, then its last cue holds for a second); success by the scenario's criterion
 //! against the recorded trajectory, and the navigation error: the distance to the recorded trajectory per
 //! frame, averaged over the episode (m; its mean square beside it, m^2).
 
@@ -12,8 +12,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// Steps the last cue holds after the timeline ends (3 s).
-pub const EXTRA_STEPS: usize = 30;
+/// Steps the last cue holds after the timeline ends (1 s of grace: a robot that overshoots, or is
+/// still far, at the episode's end fails).
+pub const EXTRA_STEPS: usize = 10;
 
 /// Per scenario.
 #[derive(Debug, Clone, Default, Serialize)]

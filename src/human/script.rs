@@ -104,7 +104,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None, 0.6)
         }
         "zigzag" => {
-            let spacing = rng.uniform(1.3, 1.5);
+            let spacing = rng.uniform(1.7, 1.9);
             let x0 = rng.uniform(1.8, 2.2);
             let xs: Vec<f32> = (0..3).map(|k| x0 + k as f32 * spacing).collect();
             for x in &xs {

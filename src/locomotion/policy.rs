@@ -113,18 +113,20 @@ impl VelocityTracker for PolicyTracker {
 /// The shipped learned tracker, relative to the working directory (the repository).
 pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 
-/// Makes robots' trackers: the learned tracker in `policy` (`learned`: the shipped one), else the
-/// model-based trot controller. The trot controller is the default where robots must pass between tires:
-/// it passes the evaluation's tire gap (100%) where the shipped learned tracker does not (0%); the learned
-/// tracker climbs 0.15 m boxes (the trot none).
+/// Makes robots' trackers: the learned tracker in `policy` (`trot`: the model-based trot controller), else
+/// the shipped learned tracker if present, else the trot controller.
 pub fn tracker_factory(
     policy: Option<std::path::PathBuf>,
     sim: &SimConfig,
     model: &Arc<RobotModel>,
 ) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
-    let policy = policy
-        .filter(|p| p.as_os_str() != "trot")
-        .map(|p| if p.as_os_str() == "learned" { std::path::PathBuf::from(SHIPPED_TRACKER) } else { p });
+    let trot = policy.as_ref().is_some_and(|p| p.as_os_str() == "trot");
+    let shipped = std::path::PathBuf::from(SHIPPED_TRACKER);
+    let policy = match policy {
+        _ if trot => None,
+        Some(p) => Some(p),
+        None => shipped.is_file().then_some(shipped),
+    };
     let (sim, model) = (sim.clone(), model.clone());
     move || -> anyhow::Result<Box<dyn VelocityTracker>> {
         Ok(match &policy {

@@ -3,6 +3,7 @@
 
 pub mod cueing;
 pub mod data;
+pub mod gail;
 pub mod policy;
 pub mod rollout;
 pub mod train;

@@ -23,6 +23,8 @@ pub enum Method {
     Dagger,
     /// Behaviour cloning on the demonstrations alone.
     Bc,
+    /// Adversarial imitation: a discriminator on state-goal pairs, an adversarial policy update.
+    Gail,
 }
 
 impl Method {
@@ -31,6 +33,7 @@ impl Method {
             Method::Lure => "lure",
             Method::Dagger => "dagger",
             Method::Bc => "bc",
+            Method::Gail => "gail",
         }
     }
 }
@@ -146,6 +149,9 @@ pub fn train(
     method: Method,
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
+    if method == Method::Gail {
+        return super::gail::train_gail(rs, episodes, progress);
+    }
     let cfg = rs.cfg;
     let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
     let mut adam = Adam::new(cfg.learning_rate);

@@ -7,9 +7,8 @@ use std::process::Command;
 #[test]
 fn synthetic_episodes_meet_their_scenarios_criteria() {
     let dir = tempfile::tempdir().unwrap();
-    // jump-over needs a tracker that climbs a box: the model-based trot stand-in cannot yet (issue 3),
-    // so its demonstrations fail their criterion and are re-done or dropped; see the README.
-    for scenario in ["stop", "go-there", "come-here", "follow-me", "come-around", "zigzag"] {
+    // The robot is driven by the shipped learned tracker; a failed demonstration is re-done (--tries).
+    for scenario in ["stop", "go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"] {
         let out = dir.path().join(format!("{scenario}.mcap"));
         let o = Command::new(env!("CARGO_BIN_EXE_lure"))
             .args([

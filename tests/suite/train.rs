@@ -27,6 +27,8 @@ fn a_short_ppo_run_raises_the_reward() {
     let cfg = tiny();
     let mut env = TrackerEnv::new(&cfg, &d.sim, &d.robot, d.model.clone()).unwrap();
     let ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).unwrap();
+    // Seeded weights: the run is the same every time.
+    lure::nn::seeded_init(&ac.varmap, cfg.seed).unwrap();
     let mut adam = Adam::new(cfg.ppo.learning_rate);
     let mut rng = Rng::seed(3);
     let rewards: Vec<f32> = (0..80)

@@ -1,0 +1,151 @@
+//! The GAIL baseline (paper V-B): a discriminator learns to tell the demonstrations' state-goal pairs
+//! from the policy's, and the policy is updated adversarially to make its pairs look like the
+//! demonstrations' (its goal is a deterministic output, so the update goes through the discriminator's
+//! gradient, the non-saturating GAN loss). States come from the demonstrations and, each round, from
+//! rolling the policy out in the reconstructed scenes.
+
+use super::data::{Dataset, loss};
+use super::policy::NavPolicy;
+use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, rollout};
+use super::train::{Round, demo_rows};
+use crate::nn::{Adam, Mlp};
+use crate::rng::Rng;
+use crate::scene::{Episode, Scene};
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{VarBuilder, VarMap};
+use rayon::prelude::*;
+
+fn vars(map: &VarMap) -> anyhow::Result<Vec<(String, Var)>> {
+    let data = map.data().lock().map_err(|_| anyhow::anyhow!("varmap lock"))?;
+    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(v)
+}
+
+/// log(1 + e^x), stable.
+fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
+    x.relu()? + ((x.abs()? * -1.0)?.exp()? + 1.0)?.log()?
+}
+
+fn rows_tensor(d: &Dataset, idx: &[usize]) -> candle_core::Result<Tensor> {
+    let mut x = Vec::with_capacity(idx.len() * d.dim);
+    for i in idx {
+        x.extend_from_slice(&d.rows[i * d.dim..(i + 1) * d.dim]);
+    }
+    Tensor::from_slice(&x, (idx.len(), d.dim), &Device::Cpu)
+}
+
+fn labels_tensor(d: &Dataset, idx: &[usize]) -> candle_core::Result<Tensor> {
+    let y: Vec<f32> = idx.iter().flat_map(|i| d.labels[*i]).collect();
+    Tensor::from_slice(&y, (idx.len(), 2), &Device::Cpu)
+}
+
+fn sample(n: usize, k: usize, rng: &mut Rng) -> Vec<usize> {
+    (0..k).map(|_| (rng.next_u64() % n.max(1) as u64) as usize).collect()
+}
+
+/// Trains a policy by GAIL on `episodes`.
+pub fn train_gail(
+    rs: &RolloutSetup,
+    episodes: &[(&Scene, &Episode, String)],
+    mut progress: impl FnMut(&Round),
+) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
+    let cfg = rs.cfg;
+    let d = rs.layout.input_dim();
+    let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, "gail", cfg.seed)?;
+    let disc_map = VarMap::new();
+    let vb = VarBuilder::from_varmap(&disc_map, DType::F32, &Device::Cpu);
+    let disc = Mlp::new(d + 2, &cfg.hidden, 1, vb.pp("disc")).map_err(|e| anyhow::anyhow!("{e}"))?;
+    crate::nn::seeded_init(&disc_map, cfg.seed ^ 0xd15c).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (pv, dv) = (vars(&policy.varmap)?, vars(&disc_map)?);
+    let (mut adam_p, mut adam_d) = (Adam::new(cfg.learning_rate), Adam::new(cfg.learning_rate));
+    let mut rng = Rng::fork(cfg.seed, 41);
+    let t0 = std::time::Instant::now();
+    let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
+    let (mut expert, mut val) = (Dataset::new(d), Dataset::new(d));
+    for (k, (scene, e, _)) in episodes.iter().enumerate() {
+        let mut r = Rng::fork(cfg.seed, 1000 + k as u64);
+        if is_val(k) {
+            demo_rows(rs, scene, e, false, &mut r, &mut val)
+        } else {
+            demo_rows(rs, scene, e, true, &mut r, &mut expert)
+        }
+    }
+    anyhow::ensure!(!expert.is_empty(), "GAIL: no demonstrations to learn from");
+    let train_eps: Vec<_> = episodes.iter().enumerate().filter(|(k, _)| !is_val(*k)).map(|(_, e)| e).collect();
+    // The states the policy is trained on: the demonstrations' and, from round 2, its own.
+    let mut states = Dataset::new(d);
+    states.extend(expert.clone());
+    let mut rounds = vec![Round {
+        round: 0,
+        rows: 0,
+        train_loss: f32::NAN,
+        val_loss: loss(&policy, &val)?,
+        on_policy_val_loss: f32::NAN,
+        wall_s: 0.0,
+    }];
+    for round in 0..cfg.dagger_iterations.max(1) {
+        if round > 0 {
+            let sets: Vec<anyhow::Result<Dataset>> = train_eps
+                .par_iter()
+                .enumerate()
+                .map(|(k, &&(scene, e, ref name))| {
+                    let seed = cfg.seed ^ ((round as u64) << 32) ^ k as u64;
+                    let mut r = Rng::seed(seed);
+                    let ep = NavEpisode::new(scene, e, r.in_range(cfg.terrain_scale), name.clone());
+                    let opt = RolloutOptions {
+                        robots: cfg.robots_per_episode,
+                        cue_probability: 0.0,
+                        augment: true,
+                        collect: true,
+                        extra_steps: 0,
+                        seed,
+                    };
+                    Ok(rollout(rs, &ep, Driver::Policy(&policy), &opt)?.data)
+                })
+                .collect();
+            for s in sets {
+                states.extend(s?);
+            }
+            states.cap(cfg.max_rows, &mut rng);
+        }
+        let steps = (states.len() / cfg.batch.max(1)).max(1) * cfg.epochs;
+        let mut gen_loss = 0.0;
+        for _ in 0..steps {
+            let b = cfg.batch.max(1);
+            let ie = sample(expert.len(), b, &mut rng);
+            let ip = sample(states.len(), b, &mut rng);
+            let se = rows_tensor(&expert, &ie)?;
+            let ge = labels_tensor(&expert, &ie)?;
+            let sp = rows_tensor(&states, &ip)?;
+            // Discriminator: demonstrations 1, policy 0.
+            let gp = policy.mlp.forward(&sp)?.detach();
+            let le = disc.forward(&Tensor::cat(&[&se, &ge], 1)?)?;
+            let lp = disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)?;
+            let ld = ((softplus(&(le * -1.0)?)?.mean_all()? + softplus(&lp)?.mean_all()?)? * 0.5)?;
+            let grads = ld.backward()?;
+            let gs: Vec<Option<Tensor>> = dv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
+            adam_d.apply(&dv, &gs, 1.0)?;
+            // Policy: make its pairs look like the demonstrations'.
+            let gp = policy.mlp.forward(&sp)?;
+            let lg = softplus(&(disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)? * -1.0)?)?.mean_all()?;
+            let grads = lg.backward()?;
+            let gs: Vec<Option<Tensor>> = pv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
+            let v = lg.to_scalar::<f32>()?;
+            anyhow::ensure!(v.is_finite(), "GAIL: the loss is not finite (NaN)");
+            adam_p.apply(&pv, &gs, 1.0)?;
+            gen_loss = v;
+        }
+        let r = Round {
+            round: round + 1,
+            rows: states.len(),
+            train_loss: gen_loss,
+            val_loss: loss(&policy, &val)?,
+            on_policy_val_loss: f32::NAN,
+            wall_s: t0.elapsed().as_secs_f64(),
+        };
+        progress(&r);
+        rounds.push(r);
+    }
+    Ok((policy, rounds))
+}
