@@ -19,7 +19,7 @@ use std::time::Instant;
 pub enum Train {
     /// Train the velocity tracker (PPO).
     Tracker(TrackerArgs),
-    /// Train the navigation policy (LURE, DAgger or BC) on luring sessions.
+    /// Train the navigation policy (LURE, DAgger, BC or GAIL) on luring sessions.
     Nav(super::train_nav::NavArgs),
 }
 

@@ -1,5 +1,5 @@
-//! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger
-//! or BC on the sessions of a data directory, with a progress line per round.
+//! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger,
+//! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
 use super::SetupArgs;
 use super::nav_common::{configs, layout, load_scenes, split, texts};

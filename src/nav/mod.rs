@@ -1,5 +1,7 @@
-//! The navigation module (paper III, IV-C to IV-E): replaying interaction to robots in training
-//! (timelines, the local expert, progressive goal cueing).
+//! The navigation module (paper III, IV-C to IV-E): the policy and its inputs (`policy`), replaying an
+//! episode's interaction to robots (`cueing`: timelines, the local expert, progressive goal cueing), robots
+//! driven through reconstructed scenes (`rollout`), training data and fitting (`data`), and the methods:
+//! LURE, DAgger and BC (`train`) and GAIL (`gail`).
 
 pub mod cueing;
 pub mod data;
