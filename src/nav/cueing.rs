@@ -18,6 +18,8 @@ pub struct Cue {
     pub human: Option<HumanMsg>,
     /// The verbal command in force (the latest at or before this time), if any.
     pub command: Option<String>,
+    /// Where the demonstration's robot was at this time: the progress a robot must make to move on.
+    pub robot: Option<Vec3>,
 }
 
 /// An episode as a sequence of cues.
@@ -42,6 +44,7 @@ impl Timeline {
                 goal: Vec3::new(g.x, g.y, 0.0),
                 human: latest(&episode.gestures, *t),
                 command: latest(&episode.commands, *t),
+                robot: latest(&episode.trajectory, *t).map(|p| Vec3::new(p.x, p.y, 0.0)),
             })
             .collect();
         Self { cues }
@@ -84,12 +87,14 @@ impl Cueing {
         Self { index: 0, probability, reach_m, held_steps: 0 }
     }
 
-    /// One navigation step: with probability `probability`, the cue is held until the robot at
-    /// `robot_xy` reaches its goal; otherwise (and once reached) the timeline moves on by one sample.
-    /// Returns whether the timeline has ended.
+    /// One navigation step: with probability `probability`, the cue is held until the robot at `robot`
+    /// has made the cue's progress (is within `reach_m` of where the demonstration's robot was then; of the
+    /// goal when that is not known: the rod leads the robot, so the goal itself is reached only at the end);
+    /// otherwise (and once reached) the timeline moves on by one sample. Returns whether it has ended.
     pub fn advance(&mut self, timeline: &Timeline, robot: Vec3, rng: &mut Rng) -> bool {
         let Some(cue) = timeline.cues.get(self.index) else { return true };
-        let far = (cue.goal - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m;
+        let target = cue.robot.unwrap_or(cue.goal);
+        let far = (target - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m;
         let cue_now = self.probability > 0.0 && rng.unit() < self.probability;
         if cue_now && far {
             self.held_steps += 1;
@@ -119,6 +124,7 @@ mod tests {
                     goal: Vec3::new(0.1 * k as f32, 0.0, 0.0),
                     human: None,
                     command: Some(if k < 5 { "go there".into() } else { "stop".into() }),
+                    robot: None,
                 })
                 .collect(),
         }
@@ -162,6 +168,26 @@ mod tests {
         // The robot arrives: the timeline moves on.
         c.advance(&tl, Vec3::new(0.2, 0.0, 0.3), &mut rng);
         assert_eq!(c.index, 3);
+    }
+
+    #[test]
+    fn cueing_waits_for_the_demonstration_s_progress_not_the_rod() {
+        // The rod leads the recorded robot by 0.6 m: a robot where the recording's was moves on, one that
+        // lags is held.
+        let mut tl = line(10);
+        for c in &mut tl.cues {
+            c.robot = Some(c.goal - Vec3::new(0.6, 0.0, 0.0));
+        }
+        let mut rng = Rng::seed(1);
+        let mut c = Cueing::new(1.0, 0.15);
+        for k in 0..5 {
+            c.advance(&tl, Vec3::new(0.1 * k as f32 - 0.6, 0.0, 0.3), &mut rng);
+        }
+        assert_eq!(c.index, 5, "on the recording's pace: never held");
+        for _ in 0..5 {
+            c.advance(&tl, Vec3::new(-0.6, 0.0, 0.3), &mut rng);
+        }
+        assert_eq!(c.index, 5, "stopped: held");
     }
 
     #[test]

@@ -65,6 +65,7 @@ impl NavEpisode {
         let mut timeline = Timeline::from_episode(e);
         for c in &mut timeline.cues {
             c.goal = sp(c.goal);
+            c.robot = c.robot.map(sp);
             if let Some(h) = c.human.as_mut() {
                 // The person moves with the layout, keeping their posture.
                 let p = Vec3::from_array(h.pelvis_m);
