@@ -252,16 +252,14 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
         loaded.source.describe()
     );
     let verbal_rx = verbal::start(&a.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
-    let info = SessionInfo {
-        schema_version: SCHEMA_VERSION,
-        source: SessionSource::Live,
-        subject: a.subject.clone(),
-        scenarios: vec![a.scenario.clone()],
-        robot_model: setup.model.name.clone(),
-        joint_names: setup.robot_cfg.joint_names.clone(),
-        software_version: env!("CARGO_PKG_VERSION").into(),
-        notes: format!("lure collect --mocap {url}, robot from {:?}", a.robot_source),
-    };
+    let info = SessionInfo::new(
+        SessionSource::Live,
+        &a.subject,
+        vec![a.scenario.clone()],
+        &setup.model.name,
+        &setup.robot_cfg.joint_names,
+        format!("lure collect --mocap {url}, robot from {:?}", a.robot_source),
+    );
     let mut writer = LogWriter::create(&a.out, &info, 0, WriterOptions::default())?;
     writer.marker(0, &MarkerMsg { kind: MarkerKind::ScenarioStart, scenario: a.scenario.clone(), episode: 0 })?;
 

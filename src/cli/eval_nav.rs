@@ -3,11 +3,9 @@
 //! chart comparing every method evaluated into that directory.
 
 use super::SetupArgs;
-use super::nav_common::{configs, layout, load_scenes, split, texts};
+use super::nav_common::NavContext;
 use crate::eval::nav::{NavReport, averages, evaluate};
-use crate::locomotion::policy::tracker_factory;
 use crate::nav::policy::NavPolicy;
-use crate::nav::rollout::RolloutSetup;
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,25 +45,13 @@ pub struct NavEvalArgs {
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
-    let setup = a.setup.load()?;
-    let (cfg, planner) = configs(a.config.as_deref(), &a.nsets)?;
-    let scenes = load_scenes(&a.data, &a.subjects)?;
-    let (train_eps, held) = split(&scenes, cfg.holdout);
-    let texts = texts(&scenes)?;
-    let layout = layout(&setup, &texts);
+    let ctx = NavContext::load(&a.setup, a.config.as_deref(), &a.nsets, &a.data, &a.subjects, a.tracker.clone())?;
+    let cfg = &ctx.cfg;
+    let (train_eps, held) = ctx.split();
     let expert = a.policy.as_os_str() == "expert";
-    let policy = if expert { None } else { Some(NavPolicy::load(&a.policy, &layout)?) };
+    let policy = if expert { None } else { Some(NavPolicy::load(&a.policy, &ctx.layout)?) };
     let method = policy.as_ref().map_or("expert".to_string(), |p| p.meta.method.clone());
-    let tracker = tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model);
-    let rs = RolloutSetup {
-        setup: &setup,
-        planner: &planner,
-        cfg: &cfg,
-        layout: &layout,
-        tracker: &tracker,
-        embeddings: &texts.embeddings,
-        paraphrases: &texts.paraphrases,
-    };
+    let rs = ctx.rollout_setup();
     let robots = a.robots.unwrap_or(cfg.eval_robots);
     let mut reports = Vec::new();
     for (split_name, eps) in [("training", &train_eps), ("held-out", &held)] {

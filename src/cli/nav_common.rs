@@ -2,11 +2,14 @@
 //! split into training and held-out episodes, the text encoder with every command's embedding, the
 //! policy's input layout, and the rollout setup.
 
-use super::Setup;
+use super::{Setup, SetupArgs};
 use crate::config::{self, NavConfig, PlannerConfig};
 use crate::interaction::paraphrase::Paraphrases;
-use crate::interaction::text::{CachedEncoder, MiniLm, TextEncoder};
+use crate::interaction::text::{CachedEncoder, MiniLm};
+use crate::locomotion::VelocityTracker;
+use crate::locomotion::policy::tracker_factory;
 use crate::nav::policy::NavLayout;
+use crate::nav::rollout::RolloutSetup;
 use crate::scene::{Episode, Scene};
 use anyhow::Context;
 use std::collections::HashMap;
@@ -101,17 +104,56 @@ pub fn texts(scenes: &[(PathBuf, Scene)]) -> anyhow::Result<Texts> {
     Ok(Texts { identity: enc.identity(), dim: enc.dim(), embeddings, paraphrases })
 }
 
-/// The policy's input layout for this simulator and encoder.
-pub fn layout(setup: &Setup, texts: &Texts) -> NavLayout {
-    let g = &setup.sim_cfg.obstacle_map;
-    NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny)
+/// A robots' tracker maker, as `tracker_factory` returns.
+pub type TrackerMaker = Box<dyn Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync>;
+
+/// Everything a navigation command works with: configs, the reconstructed sessions, the embeddings, the
+/// policy's input layout and the robots' tracker.
+pub struct NavContext {
+    pub setup: Setup,
+    pub cfg: NavConfig,
+    pub planner: PlannerConfig,
+    pub scenes: Vec<(PathBuf, Scene)>,
+    pub texts: Texts,
+    pub layout: NavLayout,
+    pub tracker: TrackerMaker,
 }
 
-/// The nav and planner configs.
-pub fn configs(path: Option<&Path>, sets: &[String]) -> anyhow::Result<(NavConfig, PlannerConfig)> {
-    Ok((config::load::<NavConfig>(path, sets)?.value, config::load::<PlannerConfig>(None, &[])?.value))
-}
+impl NavContext {
+    pub fn load(
+        setup: &SetupArgs,
+        config: Option<&Path>,
+        nsets: &[String],
+        data: &Path,
+        subjects: &[String],
+        tracker: Option<PathBuf>,
+    ) -> anyhow::Result<Self> {
+        let setup = setup.load()?;
+        let cfg = config::load::<NavConfig>(config, nsets)?.value;
+        let planner = config::load::<PlannerConfig>(None, &[])?.value;
+        let scenes = load_scenes(data, subjects)?;
+        let texts = texts(&scenes)?;
+        let g = &setup.sim_cfg.obstacle_map;
+        let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny);
+        let tracker: TrackerMaker = Box::new(tracker_factory(tracker, &setup.sim_cfg, &setup.model));
+        Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })
+    }
 
-// Keep the trait in scope for `identity`/`dim` on boxed encoders.
-#[allow(unused_imports)]
-use TextEncoder as _;
+    /// (training, held-out) episodes by the config's `holdout`.
+    #[allow(clippy::type_complexity)]
+    pub fn split(&self) -> (Vec<(&Scene, &Episode, String)>, Vec<(&Scene, &Episode, String)>) {
+        split(&self.scenes, self.cfg.holdout)
+    }
+
+    pub fn rollout_setup(&self) -> RolloutSetup<'_> {
+        RolloutSetup {
+            setup: &self.setup,
+            planner: &self.planner,
+            cfg: &self.cfg,
+            layout: &self.layout,
+            tracker: &self.tracker,
+            embeddings: &self.texts.embeddings,
+            paraphrases: &self.texts.paraphrases,
+        }
+    }
+}

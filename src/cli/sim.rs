@@ -4,8 +4,7 @@
 
 use super::SetupArgs;
 use crate::log::{
-    LogError, LogWriter, ObstacleMsg, ObstaclesMsg, RobotStateMsg, SCHEMA_VERSION, SessionInfo, SessionSource,
-    WriterOptions,
+    LogError, LogWriter, ObstacleMsg, ObstaclesMsg, RobotStateMsg, SessionInfo, SessionSource, WriterOptions,
 };
 use crate::sim::{BatchSim, Layout, PhysicalParams, SimWorld, scripted};
 use serde_json::json;
@@ -37,16 +36,14 @@ struct Recorder {
 
 impl Recorder {
     fn create(path: &Path, setup: &super::Setup) -> anyhow::Result<Self> {
-        let info = SessionInfo {
-            schema_version: SCHEMA_VERSION,
-            source: SessionSource::Sim,
-            subject: "sim".into(),
-            scenarios: Vec::new(),
-            robot_model: setup.model.name.clone(),
-            joint_names: setup.robot_cfg.joint_names.clone(),
-            software_version: env!("CARGO_PKG_VERSION").into(),
-            notes: format!("lure sim, scene {}", setup.scene.name),
-        };
+        let info = SessionInfo::new(
+            SessionSource::Sim,
+            "sim",
+            Vec::new(),
+            &setup.model.name,
+            &setup.robot_cfg.joint_names,
+            format!("lure sim, scene {}", setup.scene.name),
+        );
         let mut w = LogWriter::create(path, &info, 0, WriterOptions::default())?;
         let obstacles = setup
             .scene

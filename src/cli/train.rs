@@ -58,11 +58,7 @@ fn brief(e: candle_core::Error) -> anyhow::Error {
     anyhow::anyhow!("{}", e.to_string().lines().next().unwrap_or("candle error").trim())
 }
 
-fn side(path: &Path, suffix: &str) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(suffix);
-    PathBuf::from(s)
-}
+use crate::nn::sidecar as side;
 
 fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> anyhow::Result<()> {
     ac.varmap.save(path).map_err(brief).with_context(|| format!("writing {}", path.display()))?;

@@ -2,9 +2,7 @@
 //! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
 use super::SetupArgs;
-use super::nav_common::{configs, layout, load_scenes, split, texts};
-use crate::locomotion::policy::tracker_factory;
-use crate::nav::rollout::RolloutSetup;
+use super::nav_common::NavContext;
 use crate::nav::train::{Method, train};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,14 +38,10 @@ pub struct NavArgs {
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
     let t0 = Instant::now();
-    let setup = a.setup.load()?;
-    let (cfg, planner) = configs(a.config.as_deref(), &a.nsets)?;
-    let scenes = load_scenes(&a.data, &a.subjects)?;
-    let (train_eps, held) = split(&scenes, cfg.holdout);
+    let ctx = NavContext::load(&a.setup, a.config.as_deref(), &a.nsets, &a.data, &a.subjects, a.tracker.clone())?;
+    let (cfg, scenes, texts) = (&ctx.cfg, &ctx.scenes, &ctx.texts);
+    let (train_eps, held) = ctx.split();
     anyhow::ensure!(!train_eps.is_empty(), "--data {}: no episodes with goals to train on", a.data.display());
-    let texts = texts(&scenes)?;
-    let layout = layout(&setup, &texts);
-    let tracker = tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model);
     eprintln!(
         "train nav --method {}: {} training episodes ({} held out) from {} sessions; {} texts embedded by {}; robots' tracker: {}",
         a.method.name(),
@@ -56,17 +50,9 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         scenes.len(),
         texts.embeddings.len(),
         texts.identity,
-        tracker()?.name()
+        (ctx.tracker)()?.name()
     );
-    let rs = RolloutSetup {
-        setup: &setup,
-        planner: &planner,
-        cfg: &cfg,
-        layout: &layout,
-        tracker: &tracker,
-        embeddings: &texts.embeddings,
-        paraphrases: &texts.paraphrases,
-    };
+    let rs = ctx.rollout_setup();
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, |r| {
         eprintln!(
             "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",

@@ -256,16 +256,14 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let tracker_name = tracker.name();
     let mut lp = ClosedLoop::new(world, vec![tracker], s.planner.clone());
 
-    let info = SessionInfo {
-        schema_version: SCHEMA_VERSION,
-        source: SessionSource::Synthetic,
-        subject: s.subject.to_string(),
-        scenarios: vec![s.scenario.to_string()],
-        robot_model: setup.model.name.clone(),
-        joint_names: setup.robot_cfg.joint_names.clone(),
-        software_version: env!("CARGO_PKG_VERSION").into(),
-        notes: format!("lure collect --synthetic, seed {}, tracker {tracker_name}", s.seed),
-    };
+    let info = SessionInfo::new(
+        SessionSource::Synthetic,
+        s.subject,
+        vec![s.scenario.to_string()],
+        &setup.model.name,
+        &setup.robot_cfg.joint_names,
+        format!("lure collect --synthetic, seed {}, tracker {tracker_name}", s.seed),
+    );
     let mut w = LogWriter::create(path, &info, 0, WriterOptions::default())?;
     let obstacles = ObstaclesMsg {
         obstacles: plan
@@ -393,14 +391,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
             _ => plan.person_yaw,
         };
         let mut h = keypoints(person, person_yaw, gesture, since, ramp, style);
-        for k in [
-            &mut h.left_shoulder_m,
-            &mut h.left_elbow_m,
-            &mut h.left_wrist_m,
-            &mut h.right_shoulder_m,
-            &mut h.right_elbow_m,
-            &mut h.right_wrist_m,
-        ] {
+        for k in h.arm_keypoints_mut() {
             for c in k.iter_mut() {
                 *c += style.noise_m * rng.normal();
             }

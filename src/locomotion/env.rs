@@ -80,7 +80,6 @@ struct EnvRobot {
     level: usize,
     start_x_m: f32,
     episode_s: f32,
-    touched: bool,
     spawn: Pose,
     command: VelocityCommand,
     t_s: f32,
@@ -159,7 +158,6 @@ impl TrackerEnv {
                 level: 0,
                 start_x_m: spawn.translation.x,
                 episode_s: cfg.episode_s,
-                touched: false,
                 spawn,
                 command,
                 t_s: 0.0,
@@ -352,7 +350,6 @@ fn reward_and_reset(
     let unphysical = !(v.length() < 10.0 && w.length() < 50.0) || !s.world_from_base.translation.is_finite();
     let fell = tilt(s.world_from_base.rotation) > 1.0 || s.world_from_base.translation.z < 0.15 || unphysical;
     if er.course == Course::Tires && touching {
-        er.touched = true;
         rew += k.tire_contact * dt;
     }
     if fell {
@@ -394,7 +391,6 @@ fn reward_and_reset(
             }
         };
         er.t_s = 0.0;
-        er.touched = false;
         er.start_x_m = pose.translation.x;
         if er.course == Course::Flat {
             er.episode_s = cfg.episode_s;

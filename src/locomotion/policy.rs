@@ -31,9 +31,7 @@ unsafe impl Sync for PolicyTracker {}
 
 /// The training record beside the weights: `FILE.json`.
 pub fn record_path(policy: &Path) -> PathBuf {
-    let mut s = policy.as_os_str().to_owned();
-    s.push(".json");
-    PathBuf::from(s)
+    crate::nn::sidecar(policy, ".json")
 }
 
 impl PolicyTracker {
@@ -127,11 +125,18 @@ pub fn tracker_factory(
         Some(p) => Some(p),
         None => shipped.is_file().then_some(shipped),
     };
-    let (sim, model) = (sim.clone(), model.clone());
+    // Loaded once: every robot gets a copy sharing the weights (a load per robot re-read the file).
+    let learned = policy.map(|p| PolicyTracker::load(&p, sim, model).map_err(|e| format!("{e:#}")));
+    let trot = TrotController::new(model, TrotParams::for_sim(sim));
     move || -> anyhow::Result<Box<dyn VelocityTracker>> {
-        Ok(match &policy {
-            Some(p) => Box::new(PolicyTracker::load(p, &sim, &model)?),
-            None => Box::new(TrotController::new(&model, TrotParams::for_sim(&sim))),
+        Ok(match &learned {
+            Some(Ok(t)) => {
+                let mut t = t.clone();
+                t.reset();
+                Box::new(t)
+            }
+            Some(Err(e)) => anyhow::bail!("{e}"),
+            None => Box::new(trot.clone()),
         })
     }
 }

@@ -106,12 +106,7 @@ pub fn iterate(
     let logp_t = Tensor::from_slice(&logps, total, &dev)?;
     let adv_t = Tensor::from_slice(&adv_n, total, &dev)?;
     let ret_t = Tensor::from_slice(&returns, total, &dev)?;
-    let vars: Vec<(String, Var)> = {
-        let data = ac.varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
-        let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-        v.sort_by(|a, b| a.0.cmp(&b.0));
-        v
-    };
+    let vars: Vec<(String, Var)> = crate::nn::sorted_vars(&ac.varmap)?;
     let mb = total / cfg.minibatches;
     let (mut vloss_sum, mut surr_sum, mut count) = (0.0f32, 0.0f32, 0);
     for _ in 0..cfg.epochs {

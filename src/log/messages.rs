@@ -36,6 +36,29 @@ pub struct SessionInfo {
     pub notes: String,
 }
 
+impl SessionInfo {
+    /// A session header of this software version for `robot_model` with `joint_names`.
+    pub fn new(
+        source: SessionSource,
+        subject: &str,
+        scenarios: Vec<String>,
+        robot_model: &str,
+        joint_names: &[String],
+        notes: String,
+    ) -> Self {
+        Self {
+            schema_version: SCHEMA_VERSION,
+            source,
+            subject: subject.into(),
+            scenarios,
+            robot_model: robot_model.into(),
+            joint_names: joint_names.to_vec(),
+            software_version: env!("CARGO_PKG_VERSION").into(),
+            notes,
+        }
+    }
+}
+
 /// `/lure/robot_state`: base pose and velocities (world frame) and joint states.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct RobotStateMsg {
@@ -71,6 +94,20 @@ pub struct HumanMsg {
     /// Heading of the person about world z: the direction they face.
     pub yaw_rad: f32,
     pub tracked: bool,
+}
+
+impl HumanMsg {
+    /// The six arm keypoints, to move or perturb them together.
+    pub fn arm_keypoints_mut(&mut self) -> [&mut [f32; 3]; 6] {
+        [
+            &mut self.left_shoulder_m,
+            &mut self.left_elbow_m,
+            &mut self.left_wrist_m,
+            &mut self.right_shoulder_m,
+            &mut self.right_elbow_m,
+            &mut self.right_wrist_m,
+        ]
+    }
 }
 
 /// One obstacle: its shape (box, cylinder, tire, as in scene configs) and whether it is a distractor

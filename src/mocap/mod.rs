@@ -87,13 +87,13 @@ fn raw_pose(b: &RigidBodyData) -> Pose {
 }
 
 /// Names and bone parents from MODELDEF, and the conversion of frames.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Mapper {
     rigid_bodies: HashMap<i32, String>,
     /// Skeleton id -> (name, bone id -> (bone name, parent bone id)).
     skeletons: HashMap<i32, (String, HashMap<i32, (String, i32)>)>,
-    up: Option<UpAxis>,
-    bones: Option<BoneCoordinates>,
+    up: UpAxis,
+    bones: BoneCoordinates,
 }
 
 impl Mapper {
@@ -107,12 +107,12 @@ impl Mapper {
                 (s.id, (s.name.clone(), bones))
             })
             .collect();
-        Self { rigid_bodies, skeletons, up: Some(cfg.up_axis), bones: Some(cfg.bone_coordinates) }
+        Self { rigid_bodies, skeletons, up: cfg.up_axis, bones: cfg.bone_coordinates }
     }
 
     /// A frame in the world frame with names; ids MODELDEF did not name are called `id<N>`.
     pub fn frame(&self, f: &FrameOfData) -> MocapFrame {
-        let r = axes(self.up.unwrap_or(UpAxis::Y));
+        let r = axes(self.up);
         let to_world = |p: Pose| Pose::from_parts(r * p.translation, r * p.rotation * r.inverse());
         let mut out = MocapFrame { frame_number: f.frame_number, timestamp_s: f.timestamp_s, ..MocapFrame::default() };
         for b in &f.rigid_bodies {
@@ -129,7 +129,7 @@ impl Mapper {
             for (bone_id, b) in &by_id {
                 let mut pose = raw_pose(b);
                 let mut tracked = b.tracked;
-                if self.bones == Some(BoneCoordinates::Local)
+                if self.bones == BoneCoordinates::Local
                     && let Some(defs) = defs
                 {
                     // Compose up the parent chain (bounded: a cycle in a bad MODELDEF ends it).

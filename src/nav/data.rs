@@ -4,7 +4,7 @@
 use super::policy::NavPolicy;
 use crate::nn::Adam;
 use crate::rng::Rng;
-use candle_core::{Device, Tensor, Var};
+use candle_core::{Device, Tensor};
 
 /// Rows of inputs and 2-d goal labels.
 #[derive(Debug, Clone, Default)]
@@ -69,13 +69,6 @@ impl Dataset {
     }
 }
 
-fn vars(p: &NavPolicy) -> anyhow::Result<Vec<(String, Var)>> {
-    let data = p.varmap.data().lock().map_err(|_| anyhow::anyhow!("varmap lock"))?;
-    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    Ok(v)
-}
-
 /// Mean squared goal error of the policy on `data` (eq. 1), m^2.
 pub fn loss(p: &NavPolicy, data: &Dataset) -> anyhow::Result<f32> {
     if data.is_empty() {
@@ -101,7 +94,7 @@ pub fn fit(
     batch: usize,
     rng: &mut Rng,
 ) -> anyhow::Result<f32> {
-    let vs = vars(p)?;
+    let vs = crate::nn::sorted_vars(&p.varmap)?;
     let dev = Device::Cpu;
     let mut last = 0.0;
     for _ in 0..epochs {

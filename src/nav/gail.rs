@@ -11,16 +11,9 @@ use super::train::{Round, demo_rows};
 use crate::nn::{Adam, Mlp};
 use crate::rng::Rng;
 use crate::scene::{Episode, Scene};
-use candle_core::{DType, Device, Tensor, Var};
+use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use rayon::prelude::*;
-
-fn vars(map: &VarMap) -> anyhow::Result<Vec<(String, Var)>> {
-    let data = map.data().lock().map_err(|_| anyhow::anyhow!("varmap lock"))?;
-    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    v.sort_by(|a, b| a.0.cmp(&b.0));
-    Ok(v)
-}
 
 /// log(1 + e^x), stable.
 fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
@@ -57,7 +50,7 @@ pub fn train_gail(
     let vb = VarBuilder::from_varmap(&disc_map, DType::F32, &Device::Cpu);
     let disc = Mlp::new(d + 2, &cfg.hidden, 1, vb.pp("disc")).map_err(|e| anyhow::anyhow!("{e}"))?;
     crate::nn::seeded_init(&disc_map, cfg.seed ^ 0xd15c).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (pv, dv) = (vars(&policy.varmap)?, vars(&disc_map)?);
+    let (pv, dv) = (crate::nn::sorted_vars(&policy.varmap)?, crate::nn::sorted_vars(&disc_map)?);
     let (mut adam_p, mut adam_d) = (Adam::new(cfg.learning_rate), Adam::new(cfg.learning_rate));
     let mut rng = Rng::fork(cfg.seed, 41);
     let t0 = std::time::Instant::now();

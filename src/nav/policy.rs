@@ -67,14 +67,7 @@ pub fn input_row(
         Some(h) => {
             let mut h = h.clone();
             if let Some(noise) = gesture_noise {
-                for k in [
-                    &mut h.left_shoulder_m,
-                    &mut h.left_elbow_m,
-                    &mut h.left_wrist_m,
-                    &mut h.right_shoulder_m,
-                    &mut h.right_elbow_m,
-                    &mut h.right_wrist_m,
-                ] {
+                for k in h.arm_keypoints_mut() {
                     for c in k.iter_mut() {
                         *c += noise();
                     }
@@ -112,9 +105,7 @@ pub struct NavPolicy {
 }
 
 fn side(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".json");
-    PathBuf::from(s)
+    crate::nn::sidecar(path, ".json")
 }
 
 impl NavPolicy {

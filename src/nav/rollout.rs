@@ -70,18 +70,12 @@ impl NavEpisode {
                 // The person moves with the layout, keeping their posture.
                 let p = Vec3::from_array(h.pelvis_m);
                 let d = sp(p) - p;
-                for k in [
-                    &mut h.left_shoulder_m,
-                    &mut h.left_elbow_m,
-                    &mut h.left_wrist_m,
-                    &mut h.right_shoulder_m,
-                    &mut h.right_elbow_m,
-                    &mut h.right_wrist_m,
-                    &mut h.pelvis_m,
-                ] {
+                for k in h.arm_keypoints_mut() {
                     k[0] += d.x;
                     k[1] += d.y;
                 }
+                h.pelvis_m[0] += d.x;
+                h.pelvis_m[1] += d.y;
             }
         }
         // The recorded trajectory, sampled at the cues' times.

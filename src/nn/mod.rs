@@ -17,6 +17,21 @@ pub fn use_one_thread_unless_set() {
     }
 }
 
+/// `path` with `suffix` appended: the files saved beside a network (`FILE.json`, `FILE.adam.safetensors`).
+pub fn sidecar(path: &std::path::Path, suffix: &str) -> std::path::PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(suffix);
+    std::path::PathBuf::from(s)
+}
+
+/// The variables of `varmap` sorted by name (the order optimisers and checkpoints use).
+pub fn sorted_vars(varmap: &VarMap) -> Result<Vec<(String, Var)>> {
+    let data = varmap.data().lock().map_err(|_| candle_core::Error::Msg("varmap lock".into()))?;
+    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(v)
+}
+
 /// Re-draws every variable of `varmap` from a seeded generator (candle's own initialisers are not
 /// seeded): weights and biases uniform in +-1/sqrt(fan_in), as PyTorch's linear layers; variables whose
 /// name contains `log_std` are left alone. Same seed, same network.
