@@ -17,6 +17,8 @@ pub enum Bench {
     /// Log throughput: write a stand-in session (120 Hz keypoints, 10 Hz state), then read and
     /// reconstruct it.
     Log(LogArgs),
+    /// Text encoders: how well each tells the commands' paraphrases apart, and how fast it embeds.
+    Text(super::bench_text::TextArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -67,6 +69,7 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
     match b {
         Bench::Sim(a) => sim(a),
         Bench::Log(a) => log(a),
+        Bench::Text(a) => super::bench_text::run(a),
     }
 }
 

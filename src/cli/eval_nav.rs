@@ -2,8 +2,7 @@
 //! episodes and on held-out sessions, as a table, JSON, and (`--report DIR`) a markdown report and a bar
 //! chart comparing every method evaluated into that directory.
 
-use super::SetupArgs;
-use super::nav_common::NavContext;
+use super::nav_common::{NavContext, NavInputArgs};
 use crate::eval::nav::{NavReport, averages, evaluate};
 use crate::nav::policy::NavPolicy;
 use anyhow::Context;
@@ -14,27 +13,13 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct NavEvalArgs {
     #[command(flatten)]
-    pub setup: SetupArgs,
+    pub input: NavInputArgs,
     /// The policy (from `lure train nav`); `expert` evaluates the local expert itself.
     #[arg(long, value_name = "FILE")]
     pub policy: PathBuf,
-    /// Sessions (searched recursively for .mcap).
-    #[arg(long, value_name = "DIR")]
-    pub data: PathBuf,
-    /// Subjects [default: 1].
-    #[arg(long = "subject", default_values_t = vec!["1".to_string()])]
-    pub subjects: Vec<String>,
     /// Robots per episode and scale [default: the config's eval_robots, 20].
     #[arg(long)]
     pub robots: Option<usize>,
-    /// Navigation config [default: configs/nav.toml].
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    #[arg(long = "nset", value_name = "KEY=VALUE")]
-    pub nsets: Vec<String>,
-    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
-    #[arg(long, value_name = "FILE")]
-    pub tracker: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -45,7 +30,7 @@ pub struct NavEvalArgs {
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
-    let ctx = NavContext::load(&a.setup, a.config.as_deref(), &a.nsets, &a.data, &a.subjects, a.tracker.clone())?;
+    let ctx = NavContext::load(&a.input)?;
     let cfg = &ctx.cfg;
     let (train_eps, held) = ctx.split();
     let expert = a.policy.as_os_str() == "expert";

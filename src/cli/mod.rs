@@ -2,6 +2,7 @@
 //! and a `run()`.
 
 mod bench;
+mod bench_text;
 mod collect;
 mod common;
 mod config;

@@ -5,7 +5,7 @@
 use super::{Setup, SetupArgs};
 use crate::config::{self, NavConfig, PlannerConfig};
 use crate::interaction::paraphrase::Paraphrases;
-use crate::interaction::text::{CachedEncoder, MiniLm};
+use crate::interaction::text::{CachedEncoder, EncoderSpec};
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::policy::tracker_factory;
 use crate::nav::policy::NavLayout;
@@ -14,6 +14,33 @@ use crate::scene::{Episode, Scene};
 use anyhow::Context;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+
+/// What `lure train nav` and `lure eval nav` read: the sessions, the configs, the tracker and the encoder.
+#[derive(Debug, clap::Args)]
+pub struct NavInputArgs {
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Sessions (searched recursively for .mcap), e.g. the default data set data/sessions.
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Subjects whose sessions to use (repeatable) [default: 1, the main demonstrator].
+    #[arg(long = "subject", default_values_t = vec!["1".to_string()])]
+    pub subjects: Vec<String>,
+    /// Navigation config [default: configs/nav.toml, else the embedded copy].
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override a navigation-config value: `--nset dagger_iterations=2`.
+    #[arg(long = "nset", value_name = "KEY=VALUE")]
+    pub nsets: Vec<String>,
+    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
+    #[arg(long, value_name = "FILE")]
+    pub tracker: Option<PathBuf>,
+    /// The text encoder: `minilm` (embedded, offline), `e5:DIR` (the paper's E5, a local Hugging Face
+    /// directory with config.json, tokenizer.json, model.safetensors; "query: " prefix) or `bert:DIR` (a
+    /// BERT sentence-transformer, no prefix).
+    #[arg(long, value_name = "SPEC", default_value = "minilm")]
+    pub encoder: EncoderSpec,
+}
 
 /// Every session under `dir` of the given subjects (all when empty), reconstructed, in path order.
 pub fn load_scenes(dir: &Path, subjects: &[String]) -> anyhow::Result<Vec<(PathBuf, Scene)>> {
@@ -79,9 +106,9 @@ pub struct Texts {
     pub paraphrases: Paraphrases,
 }
 
-pub fn texts(scenes: &[(PathBuf, Scene)]) -> anyhow::Result<Texts> {
+pub fn texts(scenes: &[(PathBuf, Scene)], encoder: &EncoderSpec) -> anyhow::Result<Texts> {
     let paraphrases = Paraphrases::load(None)?;
-    let mut enc = CachedEncoder::new(Box::new(MiniLm::new()?));
+    let mut enc = CachedEncoder::new(encoder.load()?);
     let mut all: Vec<String> = scenes
         .iter()
         .flat_map(|(_, s)| s.episodes.iter().flat_map(|e| e.commands.iter().map(|(_, t)| t.clone())))
@@ -120,22 +147,15 @@ pub struct NavContext {
 }
 
 impl NavContext {
-    pub fn load(
-        setup: &SetupArgs,
-        config: Option<&Path>,
-        nsets: &[String],
-        data: &Path,
-        subjects: &[String],
-        tracker: Option<PathBuf>,
-    ) -> anyhow::Result<Self> {
-        let setup = setup.load()?;
-        let cfg = config::load::<NavConfig>(config, nsets)?.value;
+    pub fn load(a: &NavInputArgs) -> anyhow::Result<Self> {
+        let setup = a.setup.load()?;
+        let cfg = config::load::<NavConfig>(a.config.as_deref(), &a.nsets)?.value;
         let planner = config::load::<PlannerConfig>(None, &[])?.value;
-        let scenes = load_scenes(data, subjects)?;
-        let texts = texts(&scenes)?;
+        let scenes = load_scenes(&a.data, &a.subjects)?;
+        let texts = texts(&scenes, &a.encoder)?;
         let g = &setup.sim_cfg.obstacle_map;
         let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny);
-        let tracker: TrackerMaker = Box::new(tracker_factory(tracker, &setup.sim_cfg, &setup.model));
+        let tracker: TrackerMaker = Box::new(tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model));
         Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })
     }
 

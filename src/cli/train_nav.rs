@@ -1,8 +1,7 @@
 //! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger,
 //! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
-use super::SetupArgs;
-use super::nav_common::NavContext;
+use super::nav_common::{NavContext, NavInputArgs};
 use crate::nav::train::{Method, train};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,37 +10,22 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct NavArgs {
     #[command(flatten)]
-    pub setup: SetupArgs,
+    pub input: NavInputArgs,
     /// lure (DAgger + progressive goal cueing), dagger (no cueing), bc (demonstrations only) or gail.
     #[arg(long, value_enum, default_value_t = Method::Lure)]
     pub method: Method,
-    /// Sessions (searched recursively for .mcap), e.g. the default data set data/sessions.
-    #[arg(long, value_name = "DIR")]
-    pub data: PathBuf,
-    /// Subjects whose sessions to use (repeatable) [default: 1, the main demonstrator].
-    #[arg(long = "subject", default_values_t = vec!["1".to_string()])]
-    pub subjects: Vec<String>,
     /// The policy file (safetensors; FILE.json beside it).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// Navigation config [default: configs/nav.toml, else the embedded copy].
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Override a navigation-config value: `--nset dagger_iterations=2`.
-    #[arg(long = "nset", value_name = "KEY=VALUE")]
-    pub nsets: Vec<String>,
-    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
-    #[arg(long, value_name = "FILE")]
-    pub tracker: Option<PathBuf>,
 }
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
     let t0 = Instant::now();
-    let ctx = NavContext::load(&a.setup, a.config.as_deref(), &a.nsets, &a.data, &a.subjects, a.tracker.clone())?;
+    let ctx = NavContext::load(&a.input)?;
     let (cfg, scenes, texts) = (&ctx.cfg, &ctx.scenes, &ctx.texts);
     let (train_eps, held) = ctx.split();
-    anyhow::ensure!(!train_eps.is_empty(), "--data {}: no episodes with goals to train on", a.data.display());
+    anyhow::ensure!(!train_eps.is_empty(), "--data {}: no episodes with goals to train on", a.input.data.display());
     eprintln!(
         "train nav --method {}: {} training episodes ({} held out) from {} sessions; {} texts embedded by {}; robots' tracker: {}",
         a.method.name(),
@@ -67,8 +51,8 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     })?;
     policy.meta.record = serde_json::json!({
         "config": cfg,
-        "data": a.data,
-        "subjects": a.subjects,
+        "data": a.input.data,
+        "subjects": a.input.subjects,
         "training_episodes": train_eps.len(),
         "held_out_episodes": held.len(),
         "rounds": rounds,

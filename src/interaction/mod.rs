@@ -3,6 +3,7 @@
 pub mod gesture;
 
 pub use gesture::{GESTURE_DIM, gesture_command};
+pub mod bert;
 pub mod paraphrase;
 pub mod text;
 pub mod verbal;

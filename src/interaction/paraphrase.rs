@@ -29,6 +29,8 @@ struct File {
 #[derive(Debug, Clone, Default)]
 pub struct Paraphrases {
     lists: HashMap<String, Vec<String>>,
+    /// The commands, in file order.
+    commands: Vec<String>,
 }
 
 fn key(text: &str) -> String {
@@ -39,13 +41,15 @@ impl Paraphrases {
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
         let f: File = toml::from_str(text).with_context(|| format!("paraphrases {origin}"))?;
         let mut lists = HashMap::new();
+        let mut commands = Vec::new();
         for e in f.command {
+            commands.push(e.command.clone());
             anyhow::ensure!(!e.texts.is_empty(), "paraphrases {origin}: command `{}` has no texts", e.command);
             for k in std::iter::once(&e.command).chain(&e.aliases) {
                 lists.insert(key(k), e.texts.clone());
             }
         }
-        Ok(Self { lists })
+        Ok(Self { lists, commands })
     }
 
     /// `path`, else the embedded copy.
@@ -57,6 +61,11 @@ impl Paraphrases {
             }
             None => Self::parse(EMBEDDED, "data/paraphrases.toml (embedded)"),
         }
+    }
+
+    /// The commands (not their aliases), in file order.
+    pub fn commands(&self) -> &[String] {
+        &self.commands
     }
 
     /// All wordings of `text` (itself when it has none).

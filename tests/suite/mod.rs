@@ -8,5 +8,6 @@ mod physics;
 mod robot;
 mod scene;
 mod sensing;
+mod text;
 mod train;
 mod util;

@@ -1,0 +1,62 @@
+//! `lure bench text`: text encoders side by side. For each `--encoder`: load time, embedding throughput,
+//! and how well it tells the commands apart on `data/paraphrases.toml` (the share of paraphrases nearest
+//! their own command's text, and nearest another paraphrase of their command).
+
+use crate::interaction::paraphrase::Paraphrases;
+use crate::interaction::text::{EncoderSpec, separation};
+use serde_json::json;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct TextArgs {
+    /// Encoders to compare (repeatable): `minilm`, `e5:DIR`, `bert:DIR`.
+    #[arg(long = "encoder", value_name = "SPEC", default_values_t = vec![EncoderSpec::MiniLm])]
+    pub encoders: Vec<EncoderSpec>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: TextArgs) -> anyhow::Result<ExitCode> {
+    let p = Paraphrases::load(None)?;
+    let texts = p.all_texts();
+    let mut rows = Vec::new();
+    for spec in &a.encoders {
+        let t0 = Instant::now();
+        let enc = spec.load()?;
+        let load_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        enc.embed_batch(&texts)?;
+        let per_s = texts.len() as f64 / t1.elapsed().as_secs_f64().max(1e-9);
+        let s = separation(enc.as_ref(), &p)?;
+        rows.push(json!({
+            "encoder": spec.to_string(),
+            "identity": enc.identity(),
+            "dim": enc.dim(),
+            "load_s": load_s,
+            "texts_per_s": per_s,
+            "paraphrases": s.texts,
+            "nearest_command": s.nearest_command,
+            "nearest_paraphrase": s.nearest_paraphrase,
+        }));
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("| encoder | dim | load s | texts/s | nearest command | nearest paraphrase |");
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.2} | {:.0} | {:.3} | {:.3} |",
+            r["identity"].as_str().unwrap_or_default(),
+            r["dim"],
+            r["load_s"].as_f64().unwrap_or_default(),
+            r["texts_per_s"].as_f64().unwrap_or_default(),
+            r["nearest_command"].as_f64().unwrap_or_default(),
+            r["nearest_paraphrase"].as_f64().unwrap_or_default(),
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
