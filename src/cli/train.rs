@@ -8,9 +8,7 @@ use crate::locomotion::ppo::{Adam, IterStats, iterate};
 use crate::nn::ActorCritic;
 use crate::rng::Rng;
 use anyhow::Context;
-use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -39,6 +37,10 @@ pub struct TrackerArgs {
     /// Continue from the checkpoint at `--out`.
     #[arg(long)]
     pub resume: bool,
+    /// Start from this policy's weights (fine-tuning, e.g. with other reward weights) instead of seeded
+    /// ones; the optimiser starts afresh and the record names the file.
+    #[arg(long, value_name = "FILE", conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
 }
 
 /// What is written beside the weights.
@@ -51,6 +53,9 @@ pub struct TrainRecord {
     pub cores: usize,
     pub obs_dim: usize,
     pub history: Vec<IterStats>,
+    /// The policy a fine-tuning run started from (`--init`), with its own record.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<serde_json::Value>,
 }
 
 /// A candle error as one line (candle appends a backtrace to some messages).
@@ -62,17 +67,8 @@ use crate::nn::sidecar as side;
 
 fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> anyhow::Result<()> {
     ac.varmap.save(path).map_err(brief).with_context(|| format!("writing {}", path.display()))?;
-    let mut moments: HashMap<String, Tensor> = HashMap::new();
-    for (k, t) in &adam.m {
-        moments.insert(format!("m.{k}"), t.clone());
-    }
-    for (k, t) in &adam.v {
-        moments.insert(format!("v.{k}"), t.clone());
-    }
     let adam_path = side(path, ".adam.safetensors");
-    candle_core::safetensors::save(&moments, &adam_path)
-        .map_err(brief)
-        .with_context(|| format!("writing {}", adam_path.display()))?;
+    adam.save(&adam_path).map_err(brief).with_context(|| format!("writing {}", adam_path.display()))?;
     let json = side(path, ".json");
     std::fs::write(&json, serde_json::to_string_pretty(record)?)
         .with_context(|| format!("writing {}", json.display()))?;
@@ -103,7 +99,32 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
         obs_dim: env.obs_dim,
         history: Vec::new(),
+        init: None,
     };
+    if let Some(init) = &a.init {
+        let json = side(init, ".json");
+        let text = std::fs::read_to_string(&json).with_context(|| format!("--init: reading {}", json.display()))?;
+        let theirs: TrainRecord = serde_json::from_str(&text)
+            .with_context(|| format!("--init: {} is not a training record", json.display()))?;
+        anyhow::ensure!(
+            theirs.obs_dim == env.obs_dim,
+            "--init: {} was trained with {} observations, this setup has {}",
+            init.display(),
+            theirs.obs_dim,
+            env.obs_dim
+        );
+        ac.varmap
+            .load(init)
+            .map_err(brief)
+            .with_context(|| format!("--init: loading weights {} (other hidden layers?)", init.display()))?;
+        record.init = Some(serde_json::json!({
+            "file": init,
+            "config": theirs.config,
+            "iterations": theirs.iterations_done,
+            "wall_s": theirs.wall_s,
+        }));
+        eprintln!("starting from {} ({} iterations)", init.display(), theirs.iterations_done);
+    }
     if a.resume {
         let json = side(&a.out, ".json");
         let text = std::fs::read_to_string(&json).with_context(|| format!("--resume: reading {}", json.display()))?;
@@ -121,17 +142,9 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
             .map_err(brief)
             .with_context(|| format!("--resume: loading weights {}", a.out.display()))?;
         let adam_path = side(&a.out, ".adam.safetensors");
-        let moments = candle_core::safetensors::load(&adam_path, &Device::Cpu)
+        adam = Adam::load(&adam_path, cfg.ppo.learning_rate, record.adam_step)
             .map_err(brief)
             .with_context(|| format!("--resume: {}", adam_path.display()))?;
-        for (k, t) in moments {
-            if let Some(name) = k.strip_prefix("m.") {
-                adam.m.insert(name.to_string(), t);
-            } else if let Some(name) = k.strip_prefix("v.") {
-                adam.v.insert(name.to_string(), t);
-            }
-        }
-        adam.step = record.adam_step;
         eprintln!("resuming {} at iteration {}", a.out.display(), record.iterations_done);
     }
     let mut rng = Rng::fork(cfg.seed, 1_000_000 + record.iterations_done as u64);

@@ -2,7 +2,7 @@
 //! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
 use super::nav_common::{NavContext, NavInputArgs};
-use crate::nav::train::{Method, train};
+use crate::nav::train::{Checkpoint, Method, Round, train};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -17,6 +17,10 @@ pub struct NavArgs {
     /// The policy file (safetensors; FILE.json beside it).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Continue an interrupted run from its checkpoint at `--out` (written after every round; with
+    /// `--nset dagger_iterations=N` it runs up to round N). Not for GAIL.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
@@ -37,7 +41,8 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         (ctx.tracker)()?.name()
     );
     let rs = ctx.rollout_setup();
-    let (mut policy, rounds) = train(&rs, &train_eps, a.method, |r| {
+    let checkpoint = Checkpoint { path: &a.out, resume: a.resume };
+    let (mut policy, rounds) = train(&rs, &train_eps, a.method, Some(checkpoint), |r: &Round| {
         eprintln!(
             "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",
             r.round,
@@ -49,16 +54,26 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
             r.wall_s
         );
     })?;
-    policy.meta.record = serde_json::json!({
+    // The last checkpoint's record (config, rounds, optimiser step: what `--resume` reads) and more.
+    let mut record = match std::mem::take(&mut policy.meta.record) {
+        serde_json::Value::Object(m) => m,
+        _ => serde_json::Map::new(),
+    };
+    let more = serde_json::json!({
         "config": cfg,
         "data": a.input.data,
         "subjects": a.input.subjects,
         "training_episodes": train_eps.len(),
         "held_out_episodes": held.len(),
         "rounds": rounds,
-        "wall_s": t0.elapsed().as_secs_f64(),
+        "wall_s": rounds.last().map_or(0.0, |r| r.wall_s),
+        "command_wall_s": t0.elapsed().as_secs_f64(),
         "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),
     });
+    if let serde_json::Value::Object(m) = more {
+        record.extend(m);
+    }
+    policy.meta.record = serde_json::Value::Object(record);
     policy.save(&a.out)?;
     eprintln!("wrote {} ({:.0} s)", a.out.display(), t0.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)

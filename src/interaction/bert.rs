@@ -81,10 +81,8 @@ impl BertEncoder {
         {
             return Err(fail(&config_path, format!("model_type {t:?}: only BERT models are supported")));
         }
-        let dim = raw
-            .get("hidden_size")
-            .and_then(|v| v.as_u64())
-            .ok_or_else(|| fail(&config_path, "no hidden_size"))? as usize;
+        let dim = raw.get("hidden_size").and_then(|v| v.as_u64()).ok_or_else(|| fail(&config_path, "no hidden_size"))?
+            as usize;
         let max_len = raw.get("max_position_embeddings").and_then(|v| v.as_u64()).unwrap_or(512) as usize;
 
         let tok_path = dir.join("tokenizer.json");

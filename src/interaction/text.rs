@@ -193,10 +193,7 @@ mod tests {
     fn encoder_specs_parse_and_refuse_by_name() {
         assert_eq!("minilm".parse::<EncoderSpec>(), Ok(EncoderSpec::MiniLm));
         assert_eq!("e5:/m/e5-base".parse::<EncoderSpec>(), Ok(EncoderSpec::Bert(BertFamily::E5, "/m/e5-base".into())));
-        assert_eq!(
-            "bert:m".parse::<EncoderSpec>(),
-            Ok(EncoderSpec::Bert(BertFamily::SentenceTransformer, "m".into()))
-        );
+        assert_eq!("bert:m".parse::<EncoderSpec>(), Ok(EncoderSpec::Bert(BertFamily::SentenceTransformer, "m".into())));
         for bad in ["", "e5", "e5:", "gpt:x", "MiniLM"] {
             let e = bad.parse::<EncoderSpec>().unwrap_err();
             assert!(e.contains("e5:DIR"), "{e}");

@@ -4,7 +4,10 @@
 use super::policy::NavPolicy;
 use crate::nn::Adam;
 use crate::rng::Rng;
-use candle_core::{Device, Tensor};
+use anyhow::Context;
+use candle_core::{DType, Device, Tensor};
+use std::collections::HashMap;
+use std::path::Path;
 
 /// Rows of inputs and 2-d goal labels.
 #[derive(Debug, Clone, Default)]
@@ -56,6 +59,78 @@ impl Dataset {
         let labels = idx.iter().map(|i| self.labels[*i]).collect();
         self.rows = rows;
         self.labels = labels;
+    }
+
+    /// Writes the rows as safetensors, exactly and compactly: columns whose every value is a byte (the
+    /// binary obstacle map) as `u8`, the others as `f32`.
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        let (n, d) = (self.len(), self.dim);
+        let is_byte = |c: usize| {
+            (0..n).all(|i| {
+                let v = self.rows[i * d + c];
+                v.fract() == 0.0 && (0.0..=255.0).contains(&v) && v.to_bits() != (-0.0f32).to_bits()
+            })
+        };
+        let byte_cols: Vec<u32> = (0..d).filter(|c| is_byte(*c)).map(|c| c as u32).collect();
+        let mut is_b = vec![false; d];
+        for c in &byte_cols {
+            is_b[*c as usize] = true;
+        }
+        let (mut bytes, mut floats) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            for c in 0..d {
+                let v = self.rows[i * d + c];
+                if is_b[c] { bytes.push(v as u8) } else { floats.push(v) }
+            }
+        }
+        let dev = Device::Cpu;
+        let nb = byte_cols.len();
+        let labels: Vec<f32> = self.labels.iter().flatten().copied().collect();
+        let t: HashMap<String, Tensor> = [
+            ("byte_columns", Tensor::from_vec(byte_cols, nb, &dev)?),
+            ("dim", Tensor::from_vec(vec![d as u32], 1, &dev)?),
+            ("bytes", Tensor::from_vec(bytes, (n, nb), &dev)?),
+            ("floats", Tensor::from_vec(floats, (n, d - nb), &dev)?),
+            ("labels", Tensor::from_vec(labels, (n, 2), &dev)?),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        candle_core::safetensors::save(&t, path).with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Reads what [`Dataset::save`] wrote; `dim` must match.
+    pub fn load(path: &Path, dim: usize) -> anyhow::Result<Self> {
+        let ctx = || format!("data set {}", path.display());
+        let t = candle_core::safetensors::load(path, &Device::Cpu).with_context(ctx)?;
+        let get = |k: &str| t.get(k).with_context(|| format!("{}: no tensor `{k}`", ctx()));
+        let d = get("dim")?.to_vec1::<u32>().with_context(ctx)?.first().copied().unwrap_or(0) as usize;
+        anyhow::ensure!(d == dim, "{}: rows of {d} inputs, this policy takes {dim}", ctx());
+        let byte_cols = get("byte_columns")?.to_vec1::<u32>().with_context(ctx)?;
+        let bytes = get("bytes")?.to_dtype(DType::U8)?.to_vec2::<u8>().with_context(ctx)?;
+        let floats = get("floats")?.to_vec2::<f32>().with_context(ctx)?;
+        let labels = get("labels")?.to_vec2::<f32>().with_context(ctx)?;
+        anyhow::ensure!(
+            bytes.len() == labels.len() && floats.len() == labels.len(),
+            "{}: tensors of different lengths",
+            ctx()
+        );
+        let mut is_b = vec![false; d];
+        for c in byte_cols {
+            *is_b.get_mut(c as usize).with_context(|| format!("{}: byte column {c} of {d}", ctx()))? = true;
+        }
+        let nb = is_b.iter().filter(|b| **b).count();
+        let mut out = Dataset::new(d);
+        for ((b, f), l) in bytes.iter().zip(&floats).zip(&labels) {
+            anyhow::ensure!(b.len() == nb && f.len() == d - nb && l.len() == 2, "{}: rows of the wrong width", ctx());
+            let (mut bi, mut fi) = (b.iter(), f.iter());
+            for c in 0..d {
+                let v = if is_b[c] { bi.next().map(|x| f32::from(*x)) } else { fi.next().copied() };
+                out.rows.push(v.unwrap_or_default());
+            }
+            out.labels.push([l[0], l[1]]);
+        }
+        Ok(out)
     }
 
     /// Splits off every `k`-th row (a validation set).
@@ -125,4 +200,30 @@ pub fn fit(
         last = sum / count.max(1) as f32;
     }
     Ok(last)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_saved_data_set_reads_back_exactly() {
+        let mut d = Dataset::new(4);
+        d.push(&[0.25, 1.0, 0.0, -3.5], [1.0, -2.0]);
+        d.push(&[1e-7, 0.0, 1.0, 7.0], [0.5, 0.25]);
+        d.push(&[-0.0, 1.0, 1.0, 2.0], [0.0, 0.0]);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("d.safetensors");
+        d.save(&p).unwrap();
+        let back = Dataset::load(&p, 4).unwrap();
+        assert_eq!(
+            back.rows.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            d.rows.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(back.labels, d.labels);
+        let e = Dataset::load(&p, 5).unwrap_err().to_string();
+        assert!(e.contains("rows of 4 inputs") && e.contains("d.safetensors"), "{e}");
+        Dataset::new(3).save(&p).unwrap();
+        assert!(Dataset::load(&p, 3).unwrap().is_empty());
+    }
 }

@@ -10,8 +10,10 @@ use crate::geom::{Pose, Quat, Vec3};
 use crate::nn::Adam;
 use crate::rng::Rng;
 use crate::scene::{Episode, Scene};
+use anyhow::Context;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The training methods.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -86,15 +88,23 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
     }
 }
 
+/// JSON writes NaN (a loss not measured) as null; it reads back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+    Ok(Option::<f32>::deserialize(d)?.unwrap_or(f32::NAN))
+}
+
 /// One round's figures (round 0: the untrained policy).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Round {
     pub round: usize,
     pub rows: usize,
+    #[serde(deserialize_with = "nan_if_null")]
     pub train_loss: f32,
     /// On the held-out episodes' demonstrations, m^2.
+    #[serde(deserialize_with = "nan_if_null")]
     pub val_loss: f32,
     /// On the states the policy visits itself in the held-out episodes, against the local expert, m^2.
+    #[serde(deserialize_with = "nan_if_null")]
     pub on_policy_val_loss: f32,
     pub wall_s: f64,
 }
@@ -138,6 +148,77 @@ fn on_policy(
     Ok(out)
 }
 
+/// Where a run checkpoints after every round (the policy at `path`, the optimiser and the aggregated data
+/// beside it), and whether it starts from that checkpoint.
+#[derive(Debug, Clone, Copy)]
+pub struct Checkpoint<'a> {
+    pub path: &'a Path,
+    pub resume: bool,
+}
+
+fn adam_path(p: &Path) -> std::path::PathBuf {
+    crate::nn::sidecar(p, ".adam.safetensors")
+}
+
+fn data_path(p: &Path) -> std::path::PathBuf {
+    crate::nn::sidecar(p, ".data.safetensors")
+}
+
+/// What a checkpoint's record holds.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct Progress {
+    config: crate::config::NavConfig,
+    rounds: Vec<Round>,
+    adam_step: u64,
+}
+
+fn save_checkpoint(
+    c: &Checkpoint,
+    policy: &mut NavPolicy,
+    adam: &Adam,
+    data: &Dataset,
+    p: Progress,
+) -> anyhow::Result<()> {
+    policy.meta.record = serde_json::to_value(&p)?;
+    policy.save(c.path)?;
+    let a = adam_path(c.path);
+    adam.save(&a).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| format!("writing {}", a.display()))?;
+    data.save(&data_path(c.path))
+}
+
+/// The checkpoint at `c.path`: policy, optimiser, aggregated data and rounds done. Its config must be the
+/// run's but for `dagger_iterations` (a run can be resumed with more rounds).
+fn load_checkpoint(
+    c: &Checkpoint,
+    rs: &RolloutSetup,
+    method: Method,
+) -> anyhow::Result<(NavPolicy, Adam, Dataset, Vec<Round>)> {
+    let policy = NavPolicy::load(c.path, rs.layout).context("--resume")?;
+    anyhow::ensure!(
+        policy.meta.method == method.name(),
+        "--resume: {} was trained by `{}`, not `{}`",
+        c.path.display(),
+        policy.meta.method,
+        method.name()
+    );
+    let p: Progress = serde_json::from_value(policy.meta.record.clone()).with_context(|| {
+        format!("--resume: {} holds no training progress (a finished or foreign policy?)", c.path.display())
+    })?;
+    let mut theirs = p.config.clone();
+    theirs.dagger_iterations = rs.cfg.dagger_iterations;
+    anyhow::ensure!(
+        &theirs == rs.cfg,
+        "--resume: {} was trained with another navigation config (only dagger_iterations may change)",
+        c.path.display()
+    );
+    let a = adam_path(c.path);
+    let adam = Adam::load(&a, rs.cfg.learning_rate, p.adam_step)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("--resume: {}", a.display()))?;
+    let data = Dataset::load(&data_path(c.path), rs.layout.input_dim()).context("--resume")?;
+    Ok((policy, adam, data, p.rounds))
+}
+
 /// Trains a policy by `method` on `episodes` (each with its scene); `progress` sees each round.
 ///
 /// Every fifth episode (when there are five) is held out to validate on, two ways: the demonstration
@@ -147,16 +228,17 @@ pub fn train(
     rs: &RolloutSetup,
     episodes: &[(&Scene, &Episode, String)],
     method: Method,
+    checkpoint: Option<Checkpoint>,
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     if method == Method::Gail {
+        anyhow::ensure!(
+            !checkpoint.is_some_and(|c| c.resume),
+            "--resume: GAIL runs are not checkpointed (its rounds are minutes; rerun it)"
+        );
         return super::gail::train_gail(rs, episodes, progress);
     }
     let cfg = rs.cfg;
-    let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
-    let mut adam = Adam::new(cfg.learning_rate);
-    let mut rng = Rng::fork(cfg.seed, 31);
-    let t0 = std::time::Instant::now();
     let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
     let mut demos = Dataset::new(rs.layout.input_dim());
     let mut val = Dataset::new(rs.layout.input_dim());
@@ -178,18 +260,28 @@ pub fn train(
         }
         loss(p, &on_policy(rs, p, 0.0, &val_eps, cue, false, cfg.seed ^ 0xfeed)?)
     };
-    let mut data = demos.clone();
-    // Before any fitting: what the validation losses fall from.
-    let mut rounds = vec![Round {
-        round: 0,
-        rows: 0,
-        train_loss: f32::NAN,
-        val_loss: loss(&policy, &val)?,
-        on_policy_val_loss: on_policy_val(&policy)?,
-        wall_s: 0.0,
-    }];
+    let (mut policy, mut adam, mut data, mut rounds) = match checkpoint {
+        Some(c) if c.resume => load_checkpoint(&c, rs, method)?,
+        _ => {
+            let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
+            // Before any fitting: what the validation losses fall from.
+            let r0 = Round {
+                round: 0,
+                rows: 0,
+                train_loss: f32::NAN,
+                val_loss: loss(&policy, &val)?,
+                on_policy_val_loss: on_policy_val(&policy)?,
+                wall_s: 0.0,
+            };
+            (policy, Adam::new(cfg.learning_rate), demos.clone(), vec![r0])
+        }
+    };
+    let done = rounds.last().map_or(0, |r| r.round);
+    let wall_before = rounds.last().map_or(0.0, |r| r.wall_s);
+    let t0 = std::time::Instant::now();
     let n_rounds = cfg.dagger_iterations.max(1);
-    for round in 0..n_rounds {
+    for round in done..n_rounds {
+        let mut rng = Rng::fork(cfg.seed, 31 + round as u64);
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
             let seed = cfg.seed ^ ((round as u64) << 32);
@@ -205,10 +297,14 @@ pub fn train(
             train_loss,
             val_loss: loss(&policy, &val)?,
             on_policy_val_loss: on_policy_val(&policy)?,
-            wall_s: t0.elapsed().as_secs_f64(),
+            wall_s: wall_before + t0.elapsed().as_secs_f64(),
         };
         progress(&r);
         rounds.push(r);
+        if let Some(c) = &checkpoint {
+            let p = Progress { config: cfg.clone(), rounds: rounds.clone(), adam_step: adam.step };
+            save_checkpoint(c, &mut policy, &adam, &data, p)?;
+        }
     }
     Ok((policy, rounds))
 }

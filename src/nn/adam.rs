@@ -1,8 +1,9 @@
 //! Adam with bias correction; its moments are plain tensors keyed by variable name, so they can be
 //! saved beside the weights and a run resumed exactly.
 
-use candle_core::{Result, Tensor, Var};
+use candle_core::{Device, Result, Tensor, Var};
 use std::collections::HashMap;
+use std::path::Path;
 
 /// Adam with bias correction; its moments are plain tensors keyed by variable name.
 pub struct Adam {
@@ -40,5 +41,31 @@ impl Adam {
             self.v.insert(name.clone(), v);
         }
         Ok(())
+    }
+
+    /// Writes the moments (`m.NAME`, `v.NAME`) as safetensors; the step count goes in the caller's record.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut moments: HashMap<String, Tensor> = HashMap::new();
+        for (k, t) in &self.m {
+            moments.insert(format!("m.{k}"), t.clone());
+        }
+        for (k, t) in &self.v {
+            moments.insert(format!("v.{k}"), t.clone());
+        }
+        candle_core::safetensors::save(&moments, path)
+    }
+
+    /// Adam at `step` with the moments [`Adam::save`] wrote.
+    pub fn load(path: &Path, lr: f64, step: u64) -> Result<Self> {
+        let mut adam = Self::new(lr);
+        adam.step = step;
+        for (k, t) in candle_core::safetensors::load(path, &Device::Cpu)? {
+            if let Some(name) = k.strip_prefix("m.") {
+                adam.m.insert(name.to_string(), t);
+            } else if let Some(name) = k.strip_prefix("v.") {
+                adam.v.insert(name.to_string(), t);
+            }
+        }
+        Ok(adam)
     }
 }

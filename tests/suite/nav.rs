@@ -96,6 +96,64 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert!(err.contains("layout.encoder") && err.contains("e5-base"), "{err}");
 }
 
+fn weights(p: &Path) -> Vec<(String, Vec<f32>)> {
+    let mut t: Vec<_> = candle_core::safetensors::load(p, &candle_core::Device::Cpu)
+        .unwrap()
+        .into_iter()
+        .map(|(k, v)| (k, v.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+        .collect();
+    t.sort_by(|a, b| a.0.cmp(&b.0));
+    t
+}
+
+#[test]
+fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("s");
+    let d = data.to_str().unwrap();
+    ok(&lure(&["collect", "--synthetic", "--scenario", "come-here", "--episodes", "2", "--quiet", "--out", d]));
+    let small = ["--nset", "epochs=3", "--nset", "hidden=[32]", "--nset", "robots_per_episode=1"];
+    let run = |out: &Path, rounds: &str, resume: bool| {
+        let mut args = vec!["train", "nav", "--method", "dagger", "--data", d, "--out", out.to_str().unwrap()];
+        args.extend(small);
+        let r = format!("dagger_iterations={rounds}");
+        args.extend(["--nset", &r]);
+        if resume {
+            args.push("--resume");
+        }
+        lure(&args)
+    };
+    let straight = dir.path().join("straight.safetensors");
+    ok(&run(&straight, "2", false));
+    let resumed = dir.path().join("resumed.safetensors");
+    ok(&run(&resumed, "1", false));
+    let err = ok(&run(&resumed, "2", true));
+    assert!(err.contains("round 2/2") && !err.contains("round 1/2"), "{err}");
+    assert_eq!(weights(&resumed), weights(&straight), "resumed weights differ from the uninterrupted run's");
+    let rounds = |p: &Path| -> Vec<(serde_json::Value, serde_json::Value)> {
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(format!("{}.json", p.display())).unwrap()).unwrap();
+        meta["record"]["rounds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| (r["rows"].clone(), r["train_loss"].clone()))
+            .collect()
+    };
+    assert_eq!(rounds(&resumed).len(), 3, "untrained + 2 rounds");
+    assert_eq!(rounds(&resumed), rounds(&straight));
+    // Another config, another method, or nothing to resume: clear errors.
+    let mut args = vec!["train", "nav", "--method", "dagger", "--data", d, "--out", resumed.to_str().unwrap()];
+    args.extend(["--nset", "epochs=4", "--nset", "hidden=[32]", "--nset", "robots_per_episode=1", "--resume"]);
+    let o = lure(&args);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("another navigation config"));
+    let o = lure(&["train", "nav", "--method", "lure", "--data", d, "--out", resumed.to_str().unwrap(), "--resume"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("not `lure`"));
+    let none = dir.path().join("none.safetensors");
+    let o = lure(&["train", "nav", "--data", d, "--out", none.to_str().unwrap(), "--resume"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("none.safetensors"));
+}
+
 #[test]
 fn missing_data_and_policies_are_clear_errors() {
     let o = lure(&["train", "nav", "--data", "no/such/dir", "--out", "/tmp/x.safetensors"]);
