@@ -154,7 +154,7 @@ impl NavContext {
         let scenes = load_scenes(&a.data, &a.subjects)?;
         let texts = texts(&scenes, &a.encoder)?;
         let g = &setup.sim_cfg.obstacle_map;
-        let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny);
+        let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, cfg.previous_goal);
         let tracker: TrackerMaker = Box::new(tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model));
         Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })
     }

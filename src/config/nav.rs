@@ -11,6 +11,9 @@ pub struct NavConfig {
     pub seed: u64,
     /// Hidden layers of the policy MLP. Default [256, 128].
     pub hidden: Vec<usize>,
+    /// The policy also reads the goal it sent one step before (in the current robot frame): its memory of
+    /// a command once the gesture is over, and of its progress along a path. Default true.
+    pub previous_goal: bool,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
     /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
@@ -43,6 +46,15 @@ pub struct NavConfig {
     pub push_interval_s: f32,
     /// Terrain scale factors drawn per training episode (paper: [0.75, 1.25]). Default [0.75, 1.25].
     pub terrain_scale: [f32; 2],
+    /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
+    /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
+    /// and the scene's obstacles. Default 2.
+    pub distractors_max: usize,
+    pub distractor_clearance_m: f32,
+    /// Their side (box) or diameter (cylinder), m. Default [0.2, 0.5].
+    pub distractor_size_m: [f32; 2],
+    /// Their height, m. Default [0.1, 0.4].
+    pub distractor_height_m: [f32; 2],
     /// Evaluation: the terrain scale factors (paper: five) and robots per episode (paper: 20).
     pub eval_scales: Vec<f32>,
     pub eval_robots: usize,
@@ -56,6 +68,7 @@ impl Default for NavConfig {
         Self {
             seed: 1,
             hidden: vec![256, 128],
+            previous_goal: true,
             max_goal_m: 1.5,
             reach_m: 0.3,
             cue_probability: 0.5,
@@ -72,6 +85,10 @@ impl Default for NavConfig {
             push_max_mps: 0.5,
             push_interval_s: 3.0,
             terrain_scale: [0.75, 1.25],
+            distractors_max: 2,
+            distractor_clearance_m: 0.8,
+            distractor_size_m: [0.2, 0.5],
+            distractor_height_m: [0.1, 0.4],
             eval_scales: vec![0.8, 0.9, 1.0, 1.1, 1.2],
             eval_robots: 20,
             holdout: 0.2,

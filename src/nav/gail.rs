@@ -85,7 +85,8 @@ pub fn train_gail(
                 .map(|(k, &&(scene, e, ref name))| {
                     let seed = cfg.seed ^ ((round as u64) << 32) ^ k as u64;
                     let mut r = Rng::seed(seed);
-                    let ep = NavEpisode::new(scene, e, r.in_range(cfg.terrain_scale), name.clone());
+                    let mut ep = NavEpisode::new(scene, e, r.in_range(cfg.terrain_scale), name.clone());
+                    ep.add_distractors(cfg, &mut r);
                     let opt = RolloutOptions {
                         robots: cfg.robots_per_episode,
                         cue_probability: 0.0,

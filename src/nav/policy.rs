@@ -22,15 +22,20 @@ pub struct NavLayout {
     pub encoder: String,
     pub map_nx: usize,
     pub map_ny: usize,
-    /// Base velocity (x, y) in the gravity-aligned frame and yaw rate.
+    /// Base velocity (x, y) in the gravity-aligned frame and yaw rate; then, with `previous_goal`, the goal
+    /// the robot was sent to one step before, in the current frame (the policy's memory).
     pub state_dim: usize,
+    #[serde(default)]
+    pub previous_goal: bool,
 }
 
+/// Velocity (x, y) and yaw rate.
 pub const STATE_DIM: usize = 3;
 
 impl NavLayout {
-    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize) -> Self {
-        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim: STATE_DIM }
+    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize, previous_goal: bool) -> Self {
+        let state_dim = STATE_DIM + if previous_goal { 2 } else { 0 };
+        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim, previous_goal }
     }
 
     pub fn input_dim(&self) -> usize {
@@ -46,6 +51,7 @@ impl NavLayout {
             .or_else(|| f("map_nx", self.map_nx.to_string(), other.map_nx.to_string()))
             .or_else(|| f("map_ny", self.map_ny.to_string(), other.map_ny.to_string()))
             .or_else(|| f("state_dim", self.state_dim.to_string(), other.state_dim.to_string()))
+            .or_else(|| f("previous_goal", self.previous_goal.to_string(), other.previous_goal.to_string()))
     }
 }
 
@@ -60,6 +66,7 @@ pub fn input_row(
     world_from_base: &Pose,
     linvel_world: Vec3,
     yaw_rate: f32,
+    previous_goal_world: Option<Vec3>,
     out: &mut Vec<f32>,
 ) {
     out.clear();
@@ -83,6 +90,11 @@ pub fn input_row(
     let heading = crate::geom::yaw_frame(world_from_base).rotation;
     let v = heading.inverse() * linvel_world;
     out.extend_from_slice(&[v.x, v.y, yaw_rate]);
+    if layout.previous_goal {
+        let g = previous_goal_world
+            .map_or(Vec3::ZERO, |g| crate::geom::yaw_frame(world_from_base).inverse().transform_point(g));
+        out.extend_from_slice(&[g.x, g.y]);
+    }
 }
 
 /// What is saved beside the weights.
@@ -170,7 +182,7 @@ mod tests {
     use super::*;
 
     fn layout() -> NavLayout {
-        NavLayout::new("test-encoder v1".into(), 8, 5, 4)
+        NavLayout::new("test-encoder v1".into(), 8, 5, 4, true)
     }
 
     #[test]
@@ -179,7 +191,8 @@ mod tests {
         let mut out = Vec::new();
         let pose =
             Pose::from_parts(Vec3::new(1.0, 0.0, 0.3), crate::geom::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
-        input_row(&l, None, None, &[1.0; 8], &[1u8; 20], &pose, Vec3::new(0.0, 0.5, 0.0), 0.2, &mut out);
+        let last_goal = Some(Vec3::new(1.0, 2.0, 0.0));
+        input_row(&l, None, None, &[1.0; 8], &[1u8; 20], &pose, Vec3::new(0.0, 0.5, 0.0), 0.2, last_goal, &mut out);
         assert_eq!(out.len(), l.input_dim());
         assert_eq!(&out[..18], &[0.0; 18]);
         assert_eq!(&out[18..26], &[1.0; 8]);
@@ -187,6 +200,8 @@ mod tests {
         // Moving along world +y while facing +y: forward in the robot frame.
         let s = &out[46..];
         assert!((s[0] - 0.5).abs() < 1e-5 && s[1].abs() < 1e-5 && (s[2] - 0.2).abs() < 1e-6, "{s:?}");
+        // The last goal, 2 m ahead of the robot (facing +y).
+        assert!((s[3] - 2.0).abs() < 1e-5 && s[4].abs() < 1e-5, "{s:?}");
     }
 
     #[test]
@@ -202,6 +217,11 @@ mod tests {
         other.encoder = "e5-base".into();
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
         assert!(e.contains("layout.encoder") && e.contains("e5-base"), "{e}");
+        let mut other = layout();
+        other.previous_goal = false;
+        other.state_dim = STATE_DIM;
+        let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
+        assert!(e.contains("layout.state_dim"), "{e}");
         let mut other = layout();
         other.map_nx = 21;
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();

@@ -101,6 +101,56 @@ impl NavEpisode {
     }
 }
 
+impl NavEpisode {
+    /// Adds up to `cfg.distractors_max` square or circular distractors (training's domain randomisation),
+    /// each at least `cfg.distractor_clearance_m` from the recorded path, the person and the obstacles.
+    pub fn add_distractors(&mut self, cfg: &NavConfig, rng: &mut Rng) {
+        let count = (rng.next_u64() % (cfg.distractors_max as u64 + 1)) as usize;
+        let mut keep_clear: Vec<Vec3> = self.reference.clone();
+        keep_clear.push(self.start.translation);
+        keep_clear.extend(self.timeline.cues.iter().map(|c| c.goal));
+        keep_clear
+            .extend(self.timeline.cues.iter().filter_map(|c| c.human.as_ref()).map(|h| Vec3::from_array(h.pelvis_m)));
+        let obstacle_at = |o: &ObstacleConfig| match o {
+            ObstacleConfig::Box { position_m, size_m, .. } => (*position_m, 0.5 * size_m[0].hypot(size_m[1])),
+            ObstacleConfig::Cylinder { position_m, radius_m, .. } => (*position_m, *radius_m),
+            ObstacleConfig::Tire { position_m, outer_radius_m, .. } => (*position_m, *outer_radius_m),
+        };
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in &keep_clear {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let margin = 2.0;
+        for _ in 0..count {
+            for _try in 0..20 {
+                let size = rng.in_range(cfg.distractor_size_m);
+                let height = rng.in_range(cfg.distractor_height_m);
+                let at = [rng.uniform(lo.x - margin, hi.x + margin), rng.uniform(lo.y - margin, hi.y + margin)];
+                let p = Vec3::new(at[0], at[1], 0.0);
+                let reach = cfg.distractor_clearance_m + 0.5 * size * std::f32::consts::SQRT_2;
+                let near_path = keep_clear.iter().any(|q| (q.truncate() - p.truncate()).length() < reach);
+                let near_obstacle = self.obstacles.iter().any(|(o, _)| {
+                    let (c, r) = obstacle_at(o);
+                    (Vec3::new(c[0], c[1], 0.0) - p).truncate().length() < reach + r
+                });
+                if near_path || near_obstacle {
+                    continue;
+                }
+                let o = if rng.unit() < 0.5 {
+                    let yaw_rad = rng.uniform(-std::f32::consts::PI, std::f32::consts::PI);
+                    ObstacleConfig::Box { position_m: at, size_m: [size, size, height], yaw_rad }
+                } else {
+                    ObstacleConfig::Cylinder { position_m: at, radius_m: 0.5 * size, height_m: height }
+                };
+                self.terrain.obstacles.push(o.clone());
+                self.obstacles.push((o, true));
+                break;
+            }
+        }
+    }
+}
+
 /// Who drives the robots.
 #[derive(Clone, Copy)]
 pub enum Driver<'a> {
@@ -187,6 +237,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     let has_tires = ep.obstacles.iter().any(|(o, _)| matches!(o, ObstacleConfig::Tire { .. }));
     let zeros = vec![0.0f32; rs.layout.text_dim];
     let mut done_at: Vec<Option<usize>> = vec![None; n];
+    // The goal each robot was sent last step (the policy's memory input).
+    let mut last_goal: Vec<Option<Vec3>> = vec![None; n];
     let mut row = Vec::new();
     let mut rows = Vec::with_capacity(n * rs.layout.input_dim());
     for step in 0..limit {
@@ -227,6 +279,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
                 &pose,
                 st.base_linvel_world,
                 st.base_angvel_world.z,
+                last_goal[i],
                 &mut row,
             );
             rows.extend_from_slice(&row);
@@ -250,7 +303,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
                 g
             }
         };
-        let goals = poses
+        let goals: Vec<Option<Vec3>> = poses
             .iter()
             .zip(&goals_in_base)
             .map(|(pose, g)| {
@@ -258,6 +311,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
                 Some(yaw_frame(pose).transform_point(Vec3::new(g[0], g[1], 0.0)))
             })
             .collect();
+        last_goal.clone_from(&goals);
         if opt.augment {
             let t = lp.world.time_s();
             for i in 0..n {
@@ -282,4 +336,49 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nav::cueing::Cue;
+
+    #[test]
+    fn distractors_keep_clear_of_the_path_and_the_obstacles() {
+        let cue = |x: f32| Cue { t_ns: 0, goal: Vec3::new(x, 0.0, 0.0), human: None, command: None, robot: None };
+        let obstacle = ObstacleConfig::Box { position_m: [2.0, 1.5], size_m: [0.4, 0.4, 0.2], yaw_rad: 0.0 };
+        let base = NavEpisode {
+            name: "t".into(),
+            scenario: "go-there".into(),
+            scale: 1.0,
+            terrain: SceneConfig { obstacles: vec![obstacle.clone()], ..SceneConfig::default() },
+            obstacles: vec![(obstacle, false)],
+            start: Pose::IDENTITY,
+            start_joints: None,
+            timeline: Timeline { cues: (0..5).map(|k| cue(k as f32)).collect() },
+            reference: (0..5).map(|k| Vec3::new(k as f32, 0.0, 0.0)).collect(),
+        };
+        let cfg = NavConfig { distractors_max: 3, ..NavConfig::default() };
+        let mut added = 0;
+        for seed in 0..50 {
+            let mut ep = base.clone();
+            ep.add_distractors(&cfg, &mut Rng::seed(seed));
+            let new = &ep.obstacles[1..];
+            assert!(new.len() <= 3 && new.iter().all(|(_, d)| *d));
+            assert_eq!(ep.terrain.obstacles.len(), ep.obstacles.len());
+            for (o, _) in new {
+                let (at, half) = match o {
+                    ObstacleConfig::Box { position_m, size_m, .. } => (*position_m, 0.5 * size_m[0]),
+                    ObstacleConfig::Cylinder { position_m, radius_m, .. } => (*position_m, *radius_m),
+                    ObstacleConfig::Tire { .. } => panic!("distractors are squares and circles"),
+                };
+                // Clear of the recorded path's points by the clearance beyond its footprint.
+                let to_path = (0..5).map(|k| (at[0] - k as f32).hypot(at[1])).fold(f32::MAX, f32::min);
+                assert!(to_path >= cfg.distractor_clearance_m + half - 1e-4, "{o:?} {to_path}");
+                assert!((at[0] - 2.0).hypot(at[1] - 1.5) > cfg.distractor_clearance_m, "{o:?} on the box");
+            }
+            added += new.len();
+        }
+        assert!(added > 50, "{added} distractors in 50 episodes");
+    }
 }

@@ -56,6 +56,8 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
     let zeros = vec![0.0; rs.layout.text_dim];
     let mut wording = std::collections::HashMap::<String, String>::new();
     let mut row = Vec::new();
+    // The expert's goal of the previous cue, in the world (the policy's memory input).
+    let mut last_goal: Option<Vec3> = None;
     for cue in &tl.cues {
         let i = e.states.partition_point(|(t, _)| *t <= cue.t_ns).saturating_sub(1);
         let Some((_, st)) = e.states.get(i) else { continue };
@@ -82,9 +84,12 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
             &pose,
             v,
             st.angular_velocity_radps[2],
+            last_goal,
             &mut row,
         );
-        out.push(&row, expert_goal(&pose, cue.goal, rs.cfg.max_goal_m));
+        let label = expert_goal(&pose, cue.goal, rs.cfg.max_goal_m);
+        out.push(&row, label);
+        last_goal = Some(crate::geom::yaw_frame(&pose).transform_point(Vec3::new(label[0], label[1], 0.0)));
     }
 }
 
@@ -128,7 +133,10 @@ fn on_policy(
             let seed = seed ^ (k as u64).wrapping_mul(0x9e37_79b9);
             let mut r = Rng::seed(seed);
             let scale = if augment { r.in_range(cfg.terrain_scale) } else { 1.0 };
-            let ep = NavEpisode::new(scene, e, scale, name.clone());
+            let mut ep = NavEpisode::new(scene, e, scale, name.clone());
+            if augment {
+                ep.add_distractors(cfg, &mut r);
+            }
             let opt = RolloutOptions {
                 robots: if augment { cfg.robots_per_episode } else { 1 },
                 cue_probability: cue,
