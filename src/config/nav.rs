@@ -11,8 +11,9 @@ pub struct NavConfig {
     pub seed: u64,
     /// Hidden layers of the policy MLP. Default [256, 128].
     pub hidden: Vec<usize>,
-    /// The policy also reads the goal it sent one step before (in the current robot frame): its memory of
-    /// a command once the gesture is over, and of its progress along a path. Default true.
+    /// The policy also reads the goal it sent one step before (in the current robot frame): a memory of its
+    /// progress. Default false: on the default data set LURE fell from 0.567 to 0.325 success with it (the
+    /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
     pub previous_goal: bool,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
@@ -68,7 +69,7 @@ impl Default for NavConfig {
         Self {
             seed: 1,
             hidden: vec![256, 128],
-            previous_goal: true,
+            previous_goal: false,
             max_goal_m: 1.5,
             reach_m: 0.3,
             cue_probability: 0.5,
