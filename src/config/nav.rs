@@ -49,7 +49,8 @@ pub struct NavConfig {
     pub terrain_scale: [f32; 2],
     /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
     /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
-    /// and the scene's obstacles. Default 2.
+    /// and the scene's obstacles. Default 0: the default data set's sessions have none, and with 2 LURE's
+    /// success there fell from 0.567 to 0.443 (come-here 0.98 -> 0.58, follow-me 0.98 -> 0.40).
     pub distractors_max: usize,
     pub distractor_clearance_m: f32,
     /// Their side (box) or diameter (cylinder), m. Default [0.2, 0.5].
@@ -86,7 +87,7 @@ impl Default for NavConfig {
             push_max_mps: 0.5,
             push_interval_s: 3.0,
             terrain_scale: [0.75, 1.25],
-            distractors_max: 2,
+            distractors_max: 0,
             distractor_clearance_m: 0.8,
             distractor_size_m: [0.2, 0.5],
             distractor_height_m: [0.1, 0.4],
