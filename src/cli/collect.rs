@@ -8,7 +8,7 @@ use crate::geom::{Pose, Vec3};
 use crate::human::{self, SCENARIOS};
 use crate::interaction::verbal::{self, VerbalEvent, VerbalSpec};
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
-use crate::locomotion::policy::tracker_factory;
+use crate::locomotion::policy::{TrackerChoice, tracker_factory};
 use crate::log::*;
 use crate::mocap::client::{Mode, NatNetClient};
 use crate::mocap::{MocapSource, Roles, roles};
@@ -68,10 +68,10 @@ pub struct Args {
     /// s2/, s3/: 3 each), ignoring --scenario, --subject and --episodes.
     #[arg(long)]
     pub dataset: bool,
-    /// The simulated robot's learned tracker (a file from `lure train tracker`, or `trot` for the model-based
-    /// trot controller) [default: the shipped assets/policies/tracker.safetensors].
-    #[arg(long, value_name = "FILE")]
-    pub policy: Option<PathBuf>,
+    /// The simulated robot's tracker: a learned one's file from `lure train tracker`, `trot` (the model-based
+    /// trot controller) or `shipped` (assets/policies/tracker.safetensors).
+    #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
+    pub policy: TrackerChoice,
     /// Synthetic: print only failed tries and the summary.
     #[arg(long)]
     pub quiet: bool,
@@ -138,7 +138,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         vec![(a.subject.clone(), a.episodes, a.out.clone())]
     };
-    let make_tracker = tracker_factory(a.policy.clone(), &setup.sim_cfg, &setup.model);
+    let make_tracker = tracker_factory(&a.policy, &setup.sim_cfg, &setup.model);
     eprintln!("robot tracker: {}", make_tracker()?.name());
     let t0 = Instant::now();
     let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
@@ -251,7 +251,7 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
         source.info.natnet_version,
         loaded.source.describe()
     );
-    let verbal_rx = verbal::start(&a.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
+    let verbal = verbal::start(&a.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
     let info = SessionInfo::new(
         SessionSource::Live,
         &a.subject,
@@ -269,7 +269,7 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
             let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &setup.scene);
             let start = world.spawn_pose([0.0, 0.0]);
             world.add_robot(start, PhysicalParams::nominal(&setup.robot_cfg));
-            let tracker = tracker_factory(a.policy.clone(), &setup.sim_cfg, &setup.model)()?;
+            let tracker = tracker_factory(&a.policy, &setup.sim_cfg, &setup.model)()?;
             eprintln!("simulated robot, tracker: {}", tracker.name());
             Some(ClosedLoop::new(world, vec![tracker], planner))
         }
@@ -315,8 +315,8 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
             eprintln!("\nwarning: mocap stream stopped (no frame for {:.1} s)", cfg.stream_timeout_s);
         }
         while verbal_open {
-            match verbal_rx.try_recv() {
-                Ok(VerbalEvent::Line(at, text)) if !text.is_empty() => {
+            match verbal.rx.try_recv() {
+                Ok(VerbalEvent::Line(at, text)) => {
                     let t_ns = since(at);
                     let v = VerbalMsg {
                         text: text.clone(),
@@ -328,7 +328,6 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
                     writer.verbal(t_ns, &v)?;
                     status.last_command = Some((at, text));
                 }
-                Ok(VerbalEvent::Line(..)) => {}
                 Ok(VerbalEvent::Malformed) => status.verbal_malformed += 1,
                 Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => {
                     eprintln!("\nverbal input ended; recording goes on (Ctrl-C to finish)");

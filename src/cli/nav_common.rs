@@ -7,7 +7,7 @@ use crate::config::{self, NavConfig, PlannerConfig};
 use crate::interaction::paraphrase::Paraphrases;
 use crate::interaction::text::{CachedEncoder, EncoderSpec};
 use crate::locomotion::VelocityTracker;
-use crate::locomotion::policy::tracker_factory;
+use crate::locomotion::policy::{TrackerChoice, tracker_factory};
 use crate::nav::policy::NavLayout;
 use crate::nav::rollout::RolloutSetup;
 use crate::scene::{Episode, Scene};
@@ -32,9 +32,10 @@ pub struct NavInputArgs {
     /// Override a navigation-config value: `--nset dagger_iterations=2`.
     #[arg(long = "nset", value_name = "KEY=VALUE")]
     pub nsets: Vec<String>,
-    /// The robots' learned velocity tracker (a file, or `trot`) [default: the shipped learned tracker].
-    #[arg(long, value_name = "FILE")]
-    pub tracker: Option<PathBuf>,
+    /// The robots' velocity tracker: a learned one's file, `trot` (the trot controller) or `shipped` (the
+    /// shipped learned tracker).
+    #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
+    pub tracker: TrackerChoice,
     /// The text encoder: `minilm` (embedded, offline), `e5:DIR` (the paper's E5, a local Hugging Face
     /// directory with config.json, tokenizer.json, model.safetensors; "query: " prefix) or `bert:DIR` (a
     /// BERT sentence-transformer, no prefix).
@@ -154,8 +155,9 @@ impl NavContext {
         let scenes = load_scenes(&a.data, &a.subjects)?;
         let texts = texts(&scenes, &a.encoder)?;
         let g = &setup.sim_cfg.obstacle_map;
-        let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, cfg.previous_goal);
-        let tracker: TrackerMaker = Box::new(tracker_factory(a.tracker.clone(), &setup.sim_cfg, &setup.model));
+        let layout =
+            NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, cfg.previous_goal, cfg.command_clock);
+        let tracker: TrackerMaker = Box::new(tracker_factory(&a.tracker, &setup.sim_cfg, &setup.model));
         Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })
     }
 

@@ -42,9 +42,11 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     );
     let rs = ctx.rollout_setup();
     let checkpoint = Checkpoint { path: &a.out, resume: a.resume };
+    // GAIL's training loss is its adversarial (generator) loss, not a squared distance.
+    let train_loss_unit = if a.method == Method::Gail { "(generator, nats)" } else { "m^2" };
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, Some(checkpoint), |r: &Round| {
         eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} m^2, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",
+            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",
             r.round,
             cfg.dagger_iterations.max(1),
             r.rows,

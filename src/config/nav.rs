@@ -15,6 +15,9 @@ pub struct NavConfig {
     /// progress. Default false: on the default data set LURE fell from 0.567 to 0.325 success with it (the
     /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
     pub previous_goal: bool,
+    /// The policy also reads the seconds since the verbal command in force was given (the command's clock:
+    /// where along the demonstration the goal should be). Default false.
+    pub command_clock: bool,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
     /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
@@ -71,6 +74,7 @@ impl Default for NavConfig {
             seed: 1,
             hidden: vec![256, 128],
             previous_goal: false,
+            command_clock: false,
             max_goal_m: 1.5,
             reach_m: 0.3,
             cue_probability: 0.5,

@@ -4,6 +4,8 @@
 
 use std::io::BufRead;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::{Duration, Instant};
 
@@ -52,9 +54,23 @@ pub fn clean(line: &str) -> Option<String> {
     (!s.is_empty()).then_some(s)
 }
 
-/// Starts reading `spec` on a thread. For UDP, the socket is bound before this returns.
-pub fn start(spec: &VerbalSpec) -> std::io::Result<Receiver<VerbalEvent>> {
+/// A running verbal reader: its events, and a stop flag its thread watches (set when this is dropped).
+pub struct VerbalInput {
+    pub rx: Receiver<VerbalEvent>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Drop for VerbalInput {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Starts reading `spec` on a thread. For UDP, the socket is bound before this returns. (A thread blocked on
+/// standard input ends with the process.)
+pub fn start(spec: &VerbalSpec) -> std::io::Result<VerbalInput> {
     let (tx, rx) = channel();
+    let stop = Arc::new(AtomicBool::new(false));
     match spec {
         VerbalSpec::None => drop(tx),
         VerbalSpec::Stdin => {
@@ -74,15 +90,16 @@ pub fn start(spec: &VerbalSpec) -> std::io::Result<Receiver<VerbalEvent>> {
         VerbalSpec::Udp(addr) => {
             let socket = UdpSocket::bind(addr)?;
             socket.set_read_timeout(Some(Duration::from_millis(200)))?;
-            std::thread::spawn(move || udp_loop(socket, tx));
+            let stop = stop.clone();
+            std::thread::spawn(move || udp_loop(socket, tx, &stop));
         }
     }
-    Ok(rx)
+    Ok(VerbalInput { rx, stop })
 }
 
-fn udp_loop(socket: UdpSocket, tx: Sender<VerbalEvent>) {
+fn udp_loop(socket: UdpSocket, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
     let mut buf = vec![0u8; 65536];
-    loop {
+    while !stop.load(Ordering::Relaxed) {
         match socket.recv_from(&mut buf) {
             Ok((n, _)) => {
                 let now = Instant::now();
@@ -96,12 +113,8 @@ fn udp_loop(socket: UdpSocket, tx: Sender<VerbalEvent>) {
                     }
                 }
             }
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
-                // The receiver is gone when the recording ended.
-                if tx.send(VerbalEvent::Line(Instant::now(), String::new())).is_err() {
-                    return;
-                }
-            }
+            // The read timeout: a chance to see the stop flag.
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {}
             Err(_) => std::thread::sleep(Duration::from_millis(50)),
         }
     }
@@ -135,12 +148,27 @@ mod tests {
         let mut got = Vec::new();
         let deadline = Instant::now() + Duration::from_secs(3);
         while got.len() < 3 && Instant::now() < deadline {
-            match rx.recv_timeout(Duration::from_millis(500)) {
-                Ok(VerbalEvent::Line(_, t)) if !t.is_empty() => got.push(t),
+            match rx.rx.recv_timeout(Duration::from_millis(500)) {
+                Ok(VerbalEvent::Line(_, t)) => got.push(t),
                 Ok(VerbalEvent::Malformed) => got.push("<malformed>".into()),
                 _ => {}
             }
         }
         assert_eq!(got, ["go there", "jump over", "<malformed>"]);
+    }
+
+    #[test]
+    fn a_dropped_udp_reader_stops_and_frees_its_port() {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let addr = sock.local_addr().unwrap();
+        drop(sock);
+        let input = start(&VerbalSpec::Udp(addr)).unwrap();
+        assert!(UdpSocket::bind(addr).is_err(), "the reader holds the port");
+        drop(input);
+        let deadline = Instant::now() + Duration::from_secs(3);
+        while UdpSocket::bind(addr).is_err() {
+            assert!(Instant::now() < deadline, "the reader thread did not stop");
+            std::thread::sleep(Duration::from_millis(50));
+        }
     }
 }

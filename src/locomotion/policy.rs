@@ -111,19 +111,51 @@ impl VelocityTracker for PolicyTracker {
 /// The shipped learned tracker, relative to the working directory (the repository).
 pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 
-/// Makes robots' trackers: the learned tracker in `policy` (`trot`: the model-based trot controller), else
-/// the shipped learned tracker if present, else the trot controller.
+/// Which tracker simulated robots walk with (the spelling of `--tracker` / `--policy`: `trot`, `shipped`, or a
+/// file).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum TrackerChoice {
+    /// The shipped learned tracker if present, else the trot controller.
+    #[default]
+    Shipped,
+    /// The model-based trot controller.
+    Trot,
+    /// A learned tracker from `lure train tracker`.
+    File(std::path::PathBuf),
+}
+
+impl std::str::FromStr for TrackerChoice {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "trot" => Self::Trot,
+            "shipped" => Self::Shipped,
+            f => Self::File(f.into()),
+        })
+    }
+}
+
+impl std::fmt::Display for TrackerChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Shipped => write!(f, "shipped"),
+            Self::Trot => write!(f, "trot"),
+            Self::File(p) => write!(f, "{}", p.display()),
+        }
+    }
+}
+
+/// Makes robots' trackers as `choice` says.
 pub fn tracker_factory(
-    policy: Option<std::path::PathBuf>,
+    choice: &TrackerChoice,
     sim: &SimConfig,
     model: &Arc<RobotModel>,
 ) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
-    let trot = policy.as_ref().is_some_and(|p| p.as_os_str() == "trot");
     let shipped = std::path::PathBuf::from(SHIPPED_TRACKER);
-    let policy = match policy {
-        _ if trot => None,
-        Some(p) => Some(p),
-        None => shipped.is_file().then_some(shipped),
+    let policy = match choice {
+        TrackerChoice::Trot => None,
+        TrackerChoice::File(p) => Some(p.clone()),
+        TrackerChoice::Shipped => shipped.is_file().then_some(shipped),
     };
     // Loaded once: every robot gets a copy sharing the weights (a load per robot re-read the file).
     let learned = policy.map(|p| PolicyTracker::load(&p, sim, model).map_err(|e| format!("{e:#}")));

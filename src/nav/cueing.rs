@@ -18,6 +18,8 @@ pub struct Cue {
     pub human: Option<HumanMsg>,
     /// The verbal command in force (the latest at or before this time), if any.
     pub command: Option<String>,
+    /// Seconds since that command was given (0 with none): the command's clock.
+    pub command_age_s: f32,
     /// Where the demonstration's robot was at this time: the progress a robot must make to move on.
     pub robot: Option<Vec3>,
 }
@@ -44,6 +46,10 @@ impl Timeline {
                 goal: Vec3::new(g.x, g.y, 0.0),
                 human: latest(&episode.gestures, *t),
                 command: latest(&episode.commands, *t),
+                command_age_s: {
+                    let i = episode.commands.partition_point(|(tc, _)| *tc <= *t);
+                    if i > 0 { (*t - episode.commands[i - 1].0) as f32 * 1e-9 } else { 0.0 }
+                },
                 robot: latest(&episode.trajectory, *t).map(|p| Vec3::new(p.x, p.y, 0.0)),
             })
             .collect();
@@ -124,6 +130,7 @@ mod tests {
                     goal: Vec3::new(0.1 * k as f32, 0.0, 0.0),
                     human: None,
                     command: Some(if k < 5 { "go there".into() } else { "stop".into() }),
+                    command_age_s: 0.0,
                     robot: None,
                 })
                 .collect(),

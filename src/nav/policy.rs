@@ -27,15 +27,25 @@ pub struct NavLayout {
     pub state_dim: usize,
     #[serde(default)]
     pub previous_goal: bool,
+    /// Then, with `command_clock`, the seconds since the verbal command in force was given / 10 (at most 2).
+    #[serde(default)]
+    pub command_clock: bool,
 }
 
 /// Velocity (x, y) and yaw rate.
 pub const STATE_DIM: usize = 3;
 
 impl NavLayout {
-    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize, previous_goal: bool) -> Self {
-        let state_dim = STATE_DIM + if previous_goal { 2 } else { 0 };
-        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim, previous_goal }
+    pub fn new(
+        encoder: String,
+        text_dim: usize,
+        map_nx: usize,
+        map_ny: usize,
+        previous_goal: bool,
+        command_clock: bool,
+    ) -> Self {
+        let state_dim = STATE_DIM + 2 * usize::from(previous_goal) + usize::from(command_clock);
+        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim, previous_goal, command_clock }
     }
 
     pub fn input_dim(&self) -> usize {
@@ -52,6 +62,7 @@ impl NavLayout {
             .or_else(|| f("map_ny", self.map_ny.to_string(), other.map_ny.to_string()))
             .or_else(|| f("state_dim", self.state_dim.to_string(), other.state_dim.to_string()))
             .or_else(|| f("previous_goal", self.previous_goal.to_string(), other.previous_goal.to_string()))
+            .or_else(|| f("command_clock", self.command_clock.to_string(), other.command_clock.to_string()))
     }
 }
 
@@ -66,6 +77,7 @@ pub fn input_row(
     world_from_base: &Pose,
     linvel_world: Vec3,
     yaw_rate: f32,
+    command_age_s: f32,
     previous_goal_world: Option<Vec3>,
     out: &mut Vec<f32>,
 ) {
@@ -94,6 +106,9 @@ pub fn input_row(
         let g = previous_goal_world
             .map_or(Vec3::ZERO, |g| crate::geom::yaw_frame(world_from_base).inverse().transform_point(g));
         out.extend_from_slice(&[g.x, g.y]);
+    }
+    if layout.command_clock {
+        out.push((command_age_s / 10.0).clamp(0.0, 2.0));
     }
 }
 
@@ -182,7 +197,7 @@ mod tests {
     use super::*;
 
     fn layout() -> NavLayout {
-        NavLayout::new("test-encoder v1".into(), 8, 5, 4, true)
+        NavLayout::new("test-encoder v1".into(), 8, 5, 4, true, true)
     }
 
     #[test]
@@ -192,7 +207,19 @@ mod tests {
         let pose =
             Pose::from_parts(Vec3::new(1.0, 0.0, 0.3), crate::geom::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
         let last_goal = Some(Vec3::new(1.0, 2.0, 0.0));
-        input_row(&l, None, None, &[1.0; 8], &[1u8; 20], &pose, Vec3::new(0.0, 0.5, 0.0), 0.2, last_goal, &mut out);
+        input_row(
+            &l,
+            None,
+            None,
+            &[1.0; 8],
+            &[1u8; 20],
+            &pose,
+            Vec3::new(0.0, 0.5, 0.0),
+            0.2,
+            25.0,
+            last_goal,
+            &mut out,
+        );
         assert_eq!(out.len(), l.input_dim());
         assert_eq!(&out[..18], &[0.0; 18]);
         assert_eq!(&out[18..26], &[1.0; 8]);
@@ -202,6 +229,8 @@ mod tests {
         assert!((s[0] - 0.5).abs() < 1e-5 && s[1].abs() < 1e-5 && (s[2] - 0.2).abs() < 1e-6, "{s:?}");
         // The last goal, 2 m ahead of the robot (facing +y).
         assert!((s[3] - 2.0).abs() < 1e-5 && s[4].abs() < 1e-5, "{s:?}");
+        // 25 s since the command, / 10, at most 2.
+        assert_eq!(s[5], 2.0);
     }
 
     #[test]
@@ -219,7 +248,7 @@ mod tests {
         assert!(e.contains("layout.encoder") && e.contains("e5-base"), "{e}");
         let mut other = layout();
         other.previous_goal = false;
-        other.state_dim = STATE_DIM;
+        other.state_dim = STATE_DIM + 1;
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
         assert!(e.contains("layout.state_dim"), "{e}");
         let mut other = layout();

@@ -279,6 +279,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
                 &pose,
                 st.base_linvel_world,
                 st.base_angvel_world.z,
+                cue.command_age_s,
                 last_goal[i],
                 &mut row,
             );
@@ -345,7 +346,14 @@ mod tests {
 
     #[test]
     fn distractors_keep_clear_of_the_path_and_the_obstacles() {
-        let cue = |x: f32| Cue { t_ns: 0, goal: Vec3::new(x, 0.0, 0.0), human: None, command: None, robot: None };
+        let cue = |x: f32| Cue {
+            t_ns: 0,
+            goal: Vec3::new(x, 0.0, 0.0),
+            human: None,
+            command: None,
+            command_age_s: 0.0,
+            robot: None,
+        };
         let obstacle = ObstacleConfig::Box { position_m: [2.0, 1.5], size_m: [0.4, 0.4, 0.2], yaw_rad: 0.0 };
         let base = NavEpisode {
             name: "t".into(),

@@ -84,6 +84,7 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
             &pose,
             v,
             st.angular_velocity_radps[2],
+            cue.command_age_s,
             last_goal,
             &mut row,
         );
@@ -103,6 +104,7 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f32, D::Error> 
 pub struct Round {
     pub round: usize,
     pub rows: usize,
+    /// The fitting loss, m^2 (GAIL: its generator loss).
     #[serde(deserialize_with = "nan_if_null")]
     pub train_loss: f32,
     /// On the held-out episodes' demonstrations, m^2.
