@@ -16,7 +16,9 @@ pub struct NavConfig {
     /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
     pub previous_goal: bool,
     /// The policy also reads the seconds since the verbal command in force was given (the command's clock:
-    /// where along the demonstration the goal should be). Default false.
+    /// where along the demonstration the goal should be). Default false: on the default data set it cut
+    /// LURE's on-policy validation loss from 0.38 to 0.13 m^2 and its navigation error from 0.78 to 0.73 m
+    /// (held out 0.84 -> 0.72) but not its success (0.567 -> 0.558; held out 0.524 -> 0.544).
     pub command_clock: bool,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
