@@ -63,13 +63,16 @@ impl NavEpisode {
             ..scene.terrain.clone()
         };
         let mut timeline = Timeline::from_episode(e);
+        // The person moves with the layout, keeping their posture; in go-there, with the spot they point at
+        // (the last goal), so that their pointing still meets it in the scaled scene.
+        let person_shift =
+            (e.scenario == "go-there").then(|| timeline.cues.last().map(|c| sp(c.goal) - c.goal)).flatten();
         for c in &mut timeline.cues {
             c.goal = sp(c.goal);
             c.robot = c.robot.map(sp);
             if let Some(h) = c.human.as_mut() {
-                // The person moves with the layout, keeping their posture.
                 let p = Vec3::from_array(h.pelvis_m);
-                let d = sp(p) - p;
+                let d = person_shift.unwrap_or_else(|| sp(p) - p);
                 for k in h.arm_keypoints_mut() {
                     k[0] += d.x;
                     k[1] += d.y;
@@ -343,6 +346,57 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
 mod tests {
     use super::*;
     use crate::nav::cueing::Cue;
+
+    /// Where the right arm's ray (shoulder through wrist) meets the ground.
+    fn pointed_at(h: &crate::log::HumanMsg) -> Vec3 {
+        let (a, b) = (Vec3::from_array(h.right_shoulder_m), Vec3::from_array(h.right_wrist_m));
+        a + (b - a) * (a.z / (a.z - b.z))
+    }
+
+    #[test]
+    fn a_scaled_go_there_scene_keeps_the_person_pointing_at_the_goal() {
+        let target = Vec3::new(3.0, 0.0, 0.0);
+        let shoulder = Vec3::new(1.0, -1.5, 1.4);
+        let along = |k: f32| (shoulder + (target - shoulder) * k).to_array();
+        let human = crate::log::HumanMsg {
+            left_shoulder_m: [1.0, -1.9, 1.4],
+            left_elbow_m: [1.0, -1.9, 1.1],
+            left_wrist_m: [1.0, -1.9, 0.85],
+            right_shoulder_m: shoulder.to_array(),
+            right_elbow_m: along(0.1),
+            right_wrist_m: along(0.2),
+            pelvis_m: [1.0, -1.7, 0.9],
+            yaw_rad: 0.0,
+            tracked: true,
+        };
+        assert!((pointed_at(&human) - target).length() < 1e-4);
+        let e = Episode {
+            index: 0,
+            scenario: "go-there".into(),
+            start_ns: 0,
+            end_ns: 2_000_000_000,
+            start_pose: Pose::IDENTITY,
+            start_joints_rad: None,
+            commands: vec![(0, "go there".into())],
+            gestures: vec![(0, human)],
+            goals: vec![(0, Vec3::new(0.5, 0.0, 0.0)), (1_000_000_000, target)],
+            trajectory: vec![(0, Vec3::ZERO), (1_000_000_000, target)],
+            states: Vec::new(),
+        };
+        let scene = Scene {
+            subject: "1".into(),
+            terrain: SceneConfig::default(),
+            obstacles: Vec::new(),
+            episodes: vec![e.clone()],
+        };
+        for s in [0.8f32, 1.0, 1.25] {
+            let ep = NavEpisode::new(&scene, &e, s, "t".into());
+            let last = ep.timeline.cues.last().unwrap();
+            assert!((last.goal - target * s).length() < 1e-4);
+            let h = ep.timeline.cues[0].human.as_ref().unwrap();
+            assert!((pointed_at(h) - last.goal).length() < 1e-3, "scale {s}: points at {:?}", pointed_at(h));
+        }
+    }
 
     #[test]
     fn distractors_keep_clear_of_the_path_and_the_obstacles() {
