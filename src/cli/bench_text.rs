@@ -20,16 +20,15 @@ pub struct TextArgs {
 
 pub fn run(a: TextArgs) -> anyhow::Result<ExitCode> {
     let p = Paraphrases::load(None)?;
-    let texts = p.all_texts();
     let mut rows = Vec::new();
     for spec in &a.encoders {
         let t0 = Instant::now();
         let enc = spec.load()?;
         let load_s = t0.elapsed().as_secs_f64();
+        // Throughput over the separation's own embedding of every command and paraphrase.
         let t1 = Instant::now();
-        enc.embed_batch(&texts)?;
-        let per_s = texts.len() as f64 / t1.elapsed().as_secs_f64().max(1e-9);
         let s = separation(enc.as_ref(), &p)?;
+        let per_s = (s.texts + p.commands().len()) as f64 / t1.elapsed().as_secs_f64().max(1e-9);
         rows.push(json!({
             "encoder": spec.to_string(),
             "identity": enc.identity(),

@@ -10,7 +10,7 @@ mod demo;
 mod eval;
 mod eval_nav;
 mod inspect;
-pub mod nav_common;
+mod nav_common;
 mod sim;
 mod train;
 mod train_nav;

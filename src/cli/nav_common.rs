@@ -10,7 +10,8 @@ use crate::locomotion::VelocityTracker;
 use crate::locomotion::policy::{TrackerChoice, tracker_factory};
 use crate::nav::policy::NavLayout;
 use crate::nav::rollout::RolloutSetup;
-use crate::scene::{Episode, Scene};
+use crate::nav::train::EpisodeRef;
+use crate::scene::Scene;
 use anyhow::Context;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -77,10 +78,7 @@ pub fn load_scenes(dir: &Path, subjects: &[String]) -> anyhow::Result<Vec<(PathB
 }
 
 /// (training, held-out) episodes: per subject, every n-th session (n = 1 / holdout) is held out.
-pub fn split(
-    scenes: &[(PathBuf, Scene)],
-    holdout: f32,
-) -> (Vec<(&Scene, &Episode, String)>, Vec<(&Scene, &Episode, String)>) {
+pub fn split(scenes: &[(PathBuf, Scene)], holdout: f32) -> (Vec<EpisodeRef<'_>>, Vec<EpisodeRef<'_>>) {
     let period = if holdout > 0.0 { (1.0 / holdout).round().max(2.0) as usize } else { usize::MAX };
     let mut seen: HashMap<String, usize> = HashMap::new();
     let (mut train, mut held) = (Vec::new(), Vec::new());
@@ -162,8 +160,7 @@ impl NavContext {
     }
 
     /// (training, held-out) episodes by the config's `holdout`.
-    #[allow(clippy::type_complexity)]
-    pub fn split(&self) -> (Vec<(&Scene, &Episode, String)>, Vec<(&Scene, &Episode, String)>) {
+    pub fn split(&self) -> (Vec<EpisodeRef<'_>>, Vec<EpisodeRef<'_>>) {
         split(&self.scenes, self.cfg.holdout)
     }
 

@@ -75,6 +75,26 @@ fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> any
     Ok(())
 }
 
+/// Loads `path`'s weights into `ac` and returns its training record, refusing another observation layout;
+/// errors start with `flag`.
+fn load_trained(ac: &mut ActorCritic, path: &Path, obs_dim: usize, flag: &str) -> anyhow::Result<TrainRecord> {
+    let json = side(path, ".json");
+    let text = std::fs::read_to_string(&json).with_context(|| format!("{flag}: reading {}", json.display()))?;
+    let record: TrainRecord =
+        serde_json::from_str(&text).with_context(|| format!("{flag}: {} is not a training record", json.display()))?;
+    anyhow::ensure!(
+        record.obs_dim == obs_dim,
+        "{flag}: {} was trained with {} observations, this setup has {obs_dim}",
+        path.display(),
+        record.obs_dim,
+    );
+    ac.varmap
+        .load(path)
+        .map_err(brief)
+        .with_context(|| format!("{flag}: loading weights {} (other hidden layers?)", path.display()))?;
+    Ok(record)
+}
+
 pub fn run(t: Train) -> anyhow::Result<ExitCode> {
     let a = match t {
         Train::Tracker(a) => a,
@@ -102,21 +122,7 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         init: None,
     };
     if let Some(init) = &a.init {
-        let json = side(init, ".json");
-        let text = std::fs::read_to_string(&json).with_context(|| format!("--init: reading {}", json.display()))?;
-        let theirs: TrainRecord = serde_json::from_str(&text)
-            .with_context(|| format!("--init: {} is not a training record", json.display()))?;
-        anyhow::ensure!(
-            theirs.obs_dim == env.obs_dim,
-            "--init: {} was trained with {} observations, this setup has {}",
-            init.display(),
-            theirs.obs_dim,
-            env.obs_dim
-        );
-        ac.varmap
-            .load(init)
-            .map_err(brief)
-            .with_context(|| format!("--init: loading weights {} (other hidden layers?)", init.display()))?;
+        let theirs = load_trained(&mut ac, init, env.obs_dim, "--init")?;
         record.init = Some(serde_json::json!({
             "file": init,
             "config": theirs.config,
@@ -126,21 +132,7 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         eprintln!("starting from {} ({} iterations)", init.display(), theirs.iterations_done);
     }
     if a.resume {
-        let json = side(&a.out, ".json");
-        let text = std::fs::read_to_string(&json).with_context(|| format!("--resume: reading {}", json.display()))?;
-        record = serde_json::from_str(&text)
-            .with_context(|| format!("--resume: {} is not a training record", json.display()))?;
-        anyhow::ensure!(
-            record.obs_dim == env.obs_dim,
-            "--resume: {} was trained with {} observations, this setup has {}",
-            a.out.display(),
-            record.obs_dim,
-            env.obs_dim
-        );
-        ac.varmap
-            .load(&a.out)
-            .map_err(brief)
-            .with_context(|| format!("--resume: loading weights {}", a.out.display()))?;
+        record = load_trained(&mut ac, &a.out, env.obs_dim, "--resume")?;
         let adam_path = side(&a.out, ".adam.safetensors");
         adam = Adam::load(&adam_path, cfg.ppo.learning_rate, record.adam_step)
             .map_err(brief)

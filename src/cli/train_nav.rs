@@ -56,18 +56,16 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
             r.wall_s
         );
     })?;
-    // The last checkpoint's record (config, rounds, optimiser step: what `--resume` reads) and more.
+    // The last checkpoint's record (config, rounds, optimiser step: what `--resume` reads), and the run's.
     let mut record = match std::mem::take(&mut policy.meta.record) {
         serde_json::Value::Object(m) => m,
         _ => serde_json::Map::new(),
     };
     let more = serde_json::json!({
-        "config": cfg,
         "data": a.input.data,
         "subjects": a.input.subjects,
         "training_episodes": train_eps.len(),
         "held_out_episodes": held.len(),
-        "rounds": rounds,
         "wall_s": rounds.last().map_or(0.0, |r| r.wall_s),
         "command_wall_s": t0.elapsed().as_secs_f64(),
         "cores": std::thread::available_parallelism().map_or(1, |n| n.get()),

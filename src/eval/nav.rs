@@ -7,7 +7,7 @@
 use super::success::success;
 use crate::nav::policy::NavPolicy;
 use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, rollout};
-use crate::scene::{Episode, Scene};
+use crate::nav::train::EpisodeRef;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -46,7 +46,7 @@ pub struct NavReport {
 pub fn evaluate(
     rs: &RolloutSetup,
     policy: Option<&NavPolicy>,
-    episodes: &[(&Scene, &Episode, String)],
+    episodes: &[EpisodeRef],
     scales: &[f32],
     robots: usize,
     seed: u64,

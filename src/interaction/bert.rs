@@ -74,8 +74,8 @@ impl BertEncoder {
         }
         let config_path = dir.join("config.json");
         let config_text = std::fs::read_to_string(&config_path).map_err(|e| fail(&config_path, e))?;
-        let config: Config = serde_json::from_str(&config_text).map_err(|e| fail(&config_path, e))?;
         let raw: serde_json::Value = serde_json::from_str(&config_text).map_err(|e| fail(&config_path, e))?;
+        let config: Config = serde_json::from_value(raw.clone()).map_err(|e| fail(&config_path, e))?;
         if let Some(t) = raw.get("model_type").and_then(|t| t.as_str())
             && t != "bert"
         {

@@ -81,14 +81,6 @@ impl Paraphrases {
         let all = self.of(text);
         all[(rng.next_u64() % all.len() as u64) as usize]
     }
-
-    /// Every text the lists hold (to warm an encoder's cache).
-    pub fn all_texts(&self) -> Vec<&str> {
-        let mut v: Vec<&str> = self.lists.values().flatten().map(String::as_str).collect();
-        v.sort_unstable();
-        v.dedup();
-        v
-    }
 }
 
 #[cfg(test)]

@@ -135,16 +135,6 @@ impl std::str::FromStr for TrackerChoice {
     }
 }
 
-impl std::fmt::Display for TrackerChoice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Shipped => write!(f, "shipped"),
-            Self::Trot => write!(f, "trot"),
-            Self::File(p) => write!(f, "{}", p.display()),
-        }
-    }
-}
-
 /// Makes robots' trackers as `choice` says.
 pub fn tracker_factory(
     choice: &TrackerChoice,

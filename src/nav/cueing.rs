@@ -30,9 +30,14 @@ pub struct Timeline {
     pub cues: Vec<Cue>,
 }
 
-fn latest<T: Clone>(v: &[(u64, T)], t: u64) -> Option<T> {
+/// The latest sample at or before `t`, with its time.
+fn latest_at<T>(v: &[(u64, T)], t: u64) -> Option<(u64, &T)> {
     let i = v.partition_point(|(ti, _)| *ti <= t);
-    (i > 0).then(|| v[i - 1].1.clone())
+    i.checked_sub(1).map(|i| (v[i].0, &v[i].1))
+}
+
+fn latest<T: Clone>(v: &[(u64, T)], t: u64) -> Option<T> {
+    latest_at(v, t).map(|(_, x)| x.clone())
 }
 
 impl Timeline {
@@ -41,16 +46,16 @@ impl Timeline {
         let cues = episode
             .goals
             .iter()
-            .map(|(t, g)| Cue {
-                t_ns: *t,
-                goal: Vec3::new(g.x, g.y, 0.0),
-                human: latest(&episode.gestures, *t),
-                command: latest(&episode.commands, *t),
-                command_age_s: {
-                    let i = episode.commands.partition_point(|(tc, _)| *tc <= *t);
-                    if i > 0 { (*t - episode.commands[i - 1].0) as f32 * 1e-9 } else { 0.0 }
-                },
-                robot: latest(&episode.trajectory, *t).map(|p| Vec3::new(p.x, p.y, 0.0)),
+            .map(|(t, g)| {
+                let said = latest_at(&episode.commands, *t);
+                Cue {
+                    t_ns: *t,
+                    goal: Vec3::new(g.x, g.y, 0.0),
+                    human: latest(&episode.gestures, *t),
+                    command: said.map(|(_, c)| c.clone()),
+                    command_age_s: said.map_or(0.0, |(tc, _)| (*t - tc) as f32 * 1e-9),
+                    robot: latest(&episode.trajectory, *t).map(|p| Vec3::new(p.x, p.y, 0.0)),
+                }
             })
             .collect();
         Self { cues }

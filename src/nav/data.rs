@@ -65,22 +65,18 @@ impl Dataset {
     /// binary obstacle map) as `u8`, the others as `f32`.
     pub fn save(&self, path: &Path) -> anyhow::Result<()> {
         let (n, d) = (self.len(), self.dim);
-        let is_byte = |c: usize| {
-            (0..n).all(|i| {
-                let v = self.rows[i * d + c];
-                v.fract() == 0.0 && (0.0..=255.0).contains(&v) && v.to_bits() != (-0.0f32).to_bits()
-            })
-        };
-        let byte_cols: Vec<u32> = (0..d).filter(|c| is_byte(*c)).map(|c| c as u32).collect();
-        let mut is_b = vec![false; d];
-        for c in &byte_cols {
-            is_b[*c as usize] = true;
+        // One row-major pass: a column is bytes while every value in it is one (-0.0 is not: its sign).
+        let mut is_b = vec![true; d];
+        for row in self.rows.chunks_exact(d.max(1)) {
+            for (b, v) in is_b.iter_mut().zip(row) {
+                *b &= v.fract() == 0.0 && (0.0..=255.0).contains(v) && v.to_bits() != (-0.0f32).to_bits();
+            }
         }
+        let byte_cols: Vec<u32> = (0..d as u32).filter(|c| is_b[*c as usize]).collect();
         let (mut bytes, mut floats) = (Vec::new(), Vec::new());
-        for i in 0..n {
-            for c in 0..d {
-                let v = self.rows[i * d + c];
-                if is_b[c] { bytes.push(v as u8) } else { floats.push(v) }
+        for row in self.rows.chunks_exact(d.max(1)) {
+            for (v, byte) in row.iter().zip(&is_b) {
+                if *byte { bytes.push(*v as u8) } else { floats.push(*v) }
             }
         }
         let dev = Device::Cpu;
@@ -124,8 +120,8 @@ impl Dataset {
         for ((b, f), l) in bytes.iter().zip(&floats).zip(&labels) {
             anyhow::ensure!(b.len() == nb && f.len() == d - nb && l.len() == 2, "{}: rows of the wrong width", ctx());
             let (mut bi, mut fi) = (b.iter(), f.iter());
-            for c in 0..d {
-                let v = if is_b[c] { bi.next().map(|x| f32::from(*x)) } else { fi.next().copied() };
+            for byte in &is_b {
+                let v = if *byte { bi.next().map(|x| f32::from(*x)) } else { fi.next().copied() };
                 out.rows.push(v.unwrap_or_default());
             }
             out.labels.push([l[0], l[1]]);

@@ -6,14 +6,12 @@
 
 use super::data::{Dataset, loss};
 use super::policy::NavPolicy;
-use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, rollout};
-use super::train::{Round, demo_rows};
+use super::rollout::RolloutSetup;
+use super::train::{EpisodeRef, Round, Split, on_policy, split_demonstrations};
 use crate::nn::{Adam, Mlp};
 use crate::rng::Rng;
-use crate::scene::{Episode, Scene};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use rayon::prelude::*;
 
 /// log(1 + e^x), stable.
 fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
@@ -40,7 +38,7 @@ fn sample(n: usize, k: usize, rng: &mut Rng) -> Vec<usize> {
 /// Trains a policy by GAIL on `episodes`.
 pub fn train_gail(
     rs: &RolloutSetup,
-    episodes: &[(&Scene, &Episode, String)],
+    episodes: &[EpisodeRef],
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     let cfg = rs.cfg;
@@ -54,18 +52,8 @@ pub fn train_gail(
     let (mut adam_p, mut adam_d) = (Adam::new(cfg.learning_rate), Adam::new(cfg.learning_rate));
     let mut rng = Rng::fork(cfg.seed, 41);
     let t0 = std::time::Instant::now();
-    let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
-    let (mut expert, mut val) = (Dataset::new(d), Dataset::new(d));
-    for (k, (scene, e, _)) in episodes.iter().enumerate() {
-        let mut r = Rng::fork(cfg.seed, 1000 + k as u64);
-        if is_val(k) {
-            demo_rows(rs, scene, e, false, &mut r, &mut val)
-        } else {
-            demo_rows(rs, scene, e, true, &mut r, &mut expert)
-        }
-    }
+    let Split { demos: expert, val, train_eps, .. } = split_demonstrations(rs, episodes);
     anyhow::ensure!(!expert.is_empty(), "GAIL: no demonstrations to learn from");
-    let train_eps: Vec<_> = episodes.iter().enumerate().filter(|(k, _)| !is_val(*k)).map(|(_, e)| e).collect();
     // The states the policy is trained on: the demonstrations' and, from round 2, its own.
     let mut states = Dataset::new(d);
     states.extend(expert.clone());
@@ -79,28 +67,8 @@ pub fn train_gail(
     }];
     for round in 0..cfg.dagger_iterations.max(1) {
         if round > 0 {
-            let sets: Vec<anyhow::Result<Dataset>> = train_eps
-                .par_iter()
-                .enumerate()
-                .map(|(k, &&(scene, e, ref name))| {
-                    let seed = cfg.seed ^ ((round as u64) << 32) ^ k as u64;
-                    let mut r = Rng::seed(seed);
-                    let mut ep = NavEpisode::new(scene, e, r.in_range(cfg.terrain_scale), name.clone());
-                    ep.add_distractors(cfg, &mut r);
-                    let opt = RolloutOptions {
-                        robots: cfg.robots_per_episode,
-                        cue_probability: 0.0,
-                        augment: true,
-                        collect: true,
-                        extra_steps: 0,
-                        seed,
-                    };
-                    Ok(rollout(rs, &ep, Driver::Policy(&policy), &opt)?.data)
-                })
-                .collect();
-            for s in sets {
-                states.extend(s?);
-            }
+            // Its own states, as DAgger's rollouts without the expert (no labels used).
+            states.extend(on_policy(rs, &policy, 0.0, &train_eps, 0.0, true, cfg.seed ^ ((round as u64) << 32))?);
             states.cap(cfg.max_rows, &mut rng);
         }
         let steps = (states.len() / cfg.batch.max(1)).max(1) * cfg.epochs;

@@ -102,9 +102,7 @@ impl NavEpisode {
             reference,
         }
     }
-}
 
-impl NavEpisode {
     /// Adds up to `cfg.distractors_max` square or circular distractors (training's domain randomisation),
     /// each at least `cfg.distractor_clearance_m` from the recorded path, the person and the obstacles.
     pub fn add_distractors(&mut self, cfg: &NavConfig, rng: &mut Rng) {

@@ -118,11 +118,11 @@ pub struct Round {
 
 /// The policy rolled out (with `cue` cueing, no augmentation) over `episodes`, every visited state
 /// labelled by the local expert: the data DAgger aggregates, or (on held-out episodes) its validation set.
-fn on_policy(
+pub(super) fn on_policy(
     rs: &RolloutSetup,
     policy: &NavPolicy,
     beta: f32,
-    episodes: &[&(&Scene, &Episode, String)],
+    episodes: &[&EpisodeRef],
     cue: f32,
     augment: bool,
     seed: u64,
@@ -158,6 +158,42 @@ fn on_policy(
     Ok(out)
 }
 
+/// An episode to train or evaluate on: its scene, itself and its name.
+pub type EpisodeRef<'a> = (&'a Scene, &'a Episode, String);
+
+/// The demonstrations split for training: every fifth episode (when there are five) is held out to
+/// validate on.
+pub(super) struct Split<'e, 'a> {
+    /// The training episodes' demonstrations, augmented.
+    pub demos: Dataset,
+    /// The held-out episodes' demonstrations, not augmented.
+    pub val: Dataset,
+    pub train_eps: Vec<&'e EpisodeRef<'a>>,
+    pub val_eps: Vec<&'e EpisodeRef<'a>>,
+}
+
+pub(super) fn split_demonstrations<'e, 'a>(rs: &RolloutSetup, episodes: &'e [EpisodeRef<'a>]) -> Split<'e, 'a> {
+    let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
+    let mut out = Split {
+        demos: Dataset::new(rs.layout.input_dim()),
+        val: Dataset::new(rs.layout.input_dim()),
+        train_eps: Vec::new(),
+        val_eps: Vec::new(),
+    };
+    for (k, ep) in episodes.iter().enumerate() {
+        let (scene, e, _) = ep;
+        let mut r = Rng::fork(rs.cfg.seed, 1000 + k as u64);
+        if is_val(k) {
+            demo_rows(rs, scene, e, false, &mut r, &mut out.val);
+            out.val_eps.push(ep);
+        } else {
+            demo_rows(rs, scene, e, true, &mut r, &mut out.demos);
+            out.train_eps.push(ep);
+        }
+    }
+    out
+}
+
 /// Where a run checkpoints after every round (the policy at `path`, the optimiser and the aggregated data
 /// beside it), and whether it starts from that checkpoint.
 #[derive(Debug, Clone, Copy)]
@@ -176,7 +212,7 @@ fn data_path(p: &Path) -> std::path::PathBuf {
 
 /// What a checkpoint's record holds.
 #[derive(Debug, Serialize, Deserialize)]
-pub struct Progress {
+struct Progress {
     config: crate::config::NavConfig,
     rounds: Vec<Round>,
     adam_step: u64,
@@ -236,7 +272,7 @@ fn load_checkpoint(
 /// itself there, against the local expert: what DAgger minimises).
 pub fn train(
     rs: &RolloutSetup,
-    episodes: &[(&Scene, &Episode, String)],
+    episodes: &[EpisodeRef],
     method: Method,
     checkpoint: Option<Checkpoint>,
     mut progress: impl FnMut(&Round),
@@ -249,20 +285,7 @@ pub fn train(
         return super::gail::train_gail(rs, episodes, progress);
     }
     let cfg = rs.cfg;
-    let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
-    let mut demos = Dataset::new(rs.layout.input_dim());
-    let mut val = Dataset::new(rs.layout.input_dim());
-    for (k, (scene, e, _)) in episodes.iter().enumerate() {
-        let mut r = Rng::fork(cfg.seed, 1000 + k as u64);
-        if is_val(k) {
-            demo_rows(rs, scene, e, false, &mut r, &mut val);
-        } else {
-            demo_rows(rs, scene, e, true, &mut r, &mut demos);
-        }
-    }
-    let (train_eps, val_eps): (Vec<_>, Vec<_>) = episodes.iter().enumerate().partition(|(k, _)| !is_val(*k));
-    let train_eps: Vec<_> = train_eps.into_iter().map(|(_, e)| e).collect();
-    let val_eps: Vec<_> = val_eps.into_iter().map(|(_, e)| e).collect();
+    let Split { demos, val, train_eps, val_eps } = split_demonstrations(rs, episodes);
     let cue = if method == Method::Lure { cfg.cue_probability } else { 0.0 };
     let on_policy_val = |p: &NavPolicy| -> anyhow::Result<f32> {
         if val_eps.is_empty() {
