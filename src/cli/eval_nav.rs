@@ -70,11 +70,22 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             r.robots,
             r.wall_s
         );
-        eprintln!("  {:<12} {:>8} {:>10} {:>10} {:>6}", "scenario", "success", "error m", "mse m^2", "runs");
+        let scales: String = r.scales.iter().map(|s| format!(" {:>6}", format!("x{s}"))).collect();
+        eprintln!(
+            "  {:<12} {:>8} {:>10} {:>10} {:>6}   success by scale:{scales}",
+            "scenario", "success", "error m", "mse m^2", "runs"
+        );
         for (k, v) in &r.scenarios {
+            let by: String = r
+                .scales
+                .iter()
+                .map(|s| {
+                    v.success_by_scale.get(&s.to_string()).map_or(format!(" {:>6}", "-"), |x| format!(" {x:>6.2}"))
+                })
+                .collect();
             eprintln!(
-                "  {k:<12} {:>8.3} {:>10.3} {:>10.3} {:>6}",
-                v.success_rate, v.navigation_error_m, v.navigation_mse_m2, v.runs
+                "  {k:<12} {:>8.3} {:>10.3} {:>10.3} {:>6}   {:>17}{by}",
+                v.success_rate, v.navigation_error_m, v.navigation_mse_m2, v.runs, ""
             );
         }
         eprintln!(

@@ -20,6 +20,11 @@ pub struct NavConfig {
     /// LURE's on-policy validation loss from 0.38 to 0.13 m^2 and its navigation error from 0.78 to 0.73 m
     /// (held out 0.84 -> 0.72) but not its success (0.567 -> 0.558; held out 0.524 -> 0.544).
     pub command_clock: bool,
+    /// Standardise each input (minus its mean over the training demonstrations, divided by its standard
+    /// deviation, at least `min_input_std`), the statistics saved with the policy. Default true.
+    pub normalize_inputs: bool,
+    /// The smallest standard deviation an input is divided by. Default 0.05.
+    pub min_input_std: f32,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
     /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
@@ -52,6 +57,10 @@ pub struct NavConfig {
     pub push_interval_s: f32,
     /// Terrain scale factors drawn per training episode (paper: [0.75, 1.25]). Default [0.75, 1.25].
     pub terrain_scale: [f32; 2],
+    /// ... per tile of `terrain_tiles` x `terrain_tiles` over the episode's extent (paper: 3 x 3): each band
+    /// along the start's heading and across it stretched by its own factor. 1: one factor for the scene.
+    /// Default 3.
+    pub terrain_tiles: usize,
     /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
     /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
     /// and the scene's obstacles. Default 0: the default data set's sessions have none, and with 2 LURE's
@@ -77,6 +86,8 @@ impl Default for NavConfig {
             hidden: vec![256, 128],
             previous_goal: false,
             command_clock: false,
+            normalize_inputs: true,
+            min_input_std: 0.05,
             max_goal_m: 1.5,
             reach_m: 0.3,
             cue_probability: 0.5,
@@ -93,6 +104,7 @@ impl Default for NavConfig {
             push_max_mps: 0.5,
             push_interval_s: 3.0,
             terrain_scale: [0.75, 1.25],
+            terrain_tiles: 3,
             distractors_max: 0,
             distractor_clearance_m: 0.8,
             distractor_size_m: [0.2, 0.5],
@@ -114,6 +126,9 @@ impl ConfigFile for NavConfig {
         if self.hidden.is_empty() {
             return bad("hidden", "expected at least one hidden layer");
         }
+        if self.terrain_tiles == 0 {
+            return bad("terrain_tiles", "expected at least one tile");
+        }
         if self.batch == 0 || self.robots_per_episode == 0 || self.eval_robots == 0 {
             return bad("batch", "batch, robots_per_episode and eval_robots must be at least 1");
         }
@@ -128,6 +143,9 @@ impl ConfigFile for NavConfig {
         }
         if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
             return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");
+        }
+        if !(self.min_input_std > 0.0) {
+            return bad("min_input_std", "expected a positive standard deviation");
         }
         if self.eval_scales.is_empty() || self.eval_scales.iter().any(|s| !(*s > 0.0)) {
             return bad("eval_scales", "expected positive scale factors");

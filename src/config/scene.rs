@@ -44,6 +44,17 @@ pub enum ObstacleConfig {
     Tire { position_m: [f32; 2], outer_radius_m: f32, width_m: f32, height_m: f32 },
 }
 
+impl ObstacleConfig {
+    /// Where it rests on the ground (x, y), m.
+    pub fn position(&self) -> [f32; 2] {
+        match self {
+            ObstacleConfig::Box { position_m, .. }
+            | ObstacleConfig::Cylinder { position_m, .. }
+            | ObstacleConfig::Tire { position_m, .. } => *position_m,
+        }
+    }
+}
+
 /// A heightfield patch centred at `center_m`, heights drawn from a seeded generator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

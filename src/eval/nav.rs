@@ -6,7 +6,7 @@
 
 use super::success::success;
 use crate::nav::policy::NavPolicy;
-use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, rollout};
+use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
 use crate::nav::train::EpisodeRef;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -23,6 +23,27 @@ pub struct ScenarioResult {
     pub success_rate: f32,
     pub navigation_error_m: f32,
     pub navigation_mse_m2: f32,
+    /// Success per terrain scale factor (the key: the factor as written in the config).
+    pub success_by_scale: BTreeMap<String, f32>,
+    /// Every failed run and why (the criterion's verdict).
+    pub failures: Vec<Failure>,
+}
+
+/// A failed run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    pub episode: String,
+    pub scale: f32,
+    pub robot: usize,
+    pub detail: String,
+}
+
+/// One run's outcome.
+struct Run {
+    ok: bool,
+    detail: String,
+    error_m: f32,
+    error2_m2: f32,
 }
 
 /// A whole evaluation.
@@ -52,11 +73,13 @@ pub fn evaluate(
     seed: u64,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
     let jobs: Vec<(usize, f32)> = (0..episodes.len()).flat_map(|k| scales.iter().map(move |s| (k, *s))).collect();
-    let results: Vec<anyhow::Result<(String, Vec<(bool, f32, f32)>)>> = jobs
+    // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.
+    type Job = (String, usize, f32, Vec<Run>);
+    let results: Vec<anyhow::Result<Job>> = jobs
         .par_iter()
         .map(|&(k, scale)| {
             let (scene, e, name) = &episodes[k];
-            let ep = NavEpisode::new(scene, e, scale, name.clone());
+            let ep = NavEpisode::new(scene, e, &TerrainScaling::Uniform(scale), name.clone());
             let opt = RolloutOptions {
                 robots,
                 cue_probability: 0.0,
@@ -79,9 +102,10 @@ pub fn evaluate(
                     // where the robot was when the person said stop).
                     let stop_ref = ep.timeline.cues.last().map(|c| vec![c.goal]).unwrap_or_default();
                     let reference = if ep.scenario == "stop" { &stop_ref } else { &ep.reference };
-                    let mut ok = success(&ep.scenario, &ep.obstacles, reference, traj).success;
+                    let mut verdict = success(&ep.scenario, &ep.obstacles, reference, traj);
                     if ep.scenario == "zigzag" && *touched {
-                        ok = false;
+                        verdict.success = false;
+                        verdict.detail.push_str(", stepped on a tire");
                     }
                     let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
                     let (mut d, mut d2) = (0.0f64, 0.0f64);
@@ -91,34 +115,60 @@ pub fn evaluate(
                         d += e;
                         d2 += e * e;
                     }
-                    (ok, (d / n as f64) as f32, (d2 / n as f64) as f32)
+                    Run {
+                        ok: verdict.success,
+                        detail: verdict.detail,
+                        error_m: (d / n as f64) as f32,
+                        error2_m2: (d2 / n as f64) as f32,
+                    }
                 })
                 .collect();
-            Ok((ep.scenario.clone(), per_robot))
+            Ok((ep.scenario.clone(), k, scale, per_robot))
         })
         .collect();
-    let mut by: BTreeMap<String, (usize, usize, f64, f64)> = BTreeMap::new();
+    #[derive(Default)]
+    struct Sums {
+        n: usize,
+        ok: usize,
+        d: f64,
+        d2: f64,
+        by_scale: BTreeMap<String, (usize, usize)>,
+        failures: Vec<Failure>,
+    }
+    let mut by: BTreeMap<String, Sums> = BTreeMap::new();
     for r in results {
-        let (scenario, runs) = r?;
-        let entry = by.entry(scenario).or_default();
-        for (ok, d, d2) in runs {
-            entry.0 += 1;
-            entry.1 += usize::from(ok);
-            entry.2 += f64::from(d);
-            entry.3 += f64::from(d2);
+        let (scenario, k, scale, runs) = r?;
+        let e = by.entry(scenario).or_default();
+        for (robot, run) in runs.into_iter().enumerate() {
+            e.n += 1;
+            e.ok += usize::from(run.ok);
+            e.d += f64::from(run.error_m);
+            e.d2 += f64::from(run.error2_m2);
+            let s = e.by_scale.entry(scale.to_string()).or_default();
+            s.0 += 1;
+            s.1 += usize::from(run.ok);
+            if !run.ok {
+                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail: run.detail });
+            }
         }
     }
     Ok(by
         .into_iter()
-        .map(|(k, (n, ok, d, d2))| {
-            let n_f = n.max(1) as f64;
+        .map(|(k, s)| {
+            let n_f = s.n.max(1) as f64;
             (
                 k,
                 ScenarioResult {
-                    runs: n,
-                    success_rate: (ok as f64 / n_f) as f32,
-                    navigation_error_m: (d / n_f) as f32,
-                    navigation_mse_m2: (d2 / n_f) as f32,
+                    runs: s.n,
+                    success_rate: (s.ok as f64 / n_f) as f32,
+                    navigation_error_m: (s.d / n_f) as f32,
+                    navigation_mse_m2: (s.d2 / n_f) as f32,
+                    success_by_scale: s
+                        .by_scale
+                        .into_iter()
+                        .map(|(k, (n, ok))| (k, ok as f32 / n.max(1) as f32))
+                        .collect(),
+                    failures: s.failures,
                 },
             )
         })

@@ -104,7 +104,10 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None, 0.6)
         }
         "zigzag" => {
-            let spacing = rng.uniform(1.7, 1.9);
+            // Wide enough to weave through at the protocol's smallest scale (0.75): tires 1.7-1.9 m apart
+            // with the path 0.7 m off the row left the robot's feet on the tires at s = 0.8 (the expert
+            // replaying the demonstrations: 8% success there).
+            let spacing = rng.uniform(2.1, 2.4);
             let x0 = rng.uniform(1.8, 2.2);
             let xs: Vec<f32> = (0..3).map(|k| x0 + k as f32 * spacing).collect();
             for x in &xs {
@@ -118,7 +121,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let mut path = vec![p(0.0, 0.0)];
             for (k, x) in xs.iter().enumerate() {
                 let s = if k % 2 == 0 { side } else { -side };
-                path.push(p(*x, s * 0.7));
+                path.push(p(*x, s * 0.85));
                 if k + 1 < xs.len() {
                     path.push(p(x + 0.5 * spacing, 0.0));
                 }

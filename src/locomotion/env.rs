@@ -428,10 +428,7 @@ mod tests {
         assert_eq!(obstacles.len(), cfg.curriculum.box_heights_m.len() + 2);
         let half = SceneConfig::default().ground.size_m * 0.5;
         for o in &obstacles {
-            let p = match o {
-                ObstacleConfig::Box { position_m, .. } | ObstacleConfig::Tire { position_m, .. } => *position_m,
-                ObstacleConfig::Cylinder { position_m, .. } => *position_m,
-            };
+            let p = o.position();
             // On the ground with room for the run past it, and away from the flat field (x 0..16, y 0..28).
             assert!(p[0].abs() + 3.0 < half && p[1].abs() + 3.0 < half, "{p:?}");
             assert!(p[1] < -10.0, "{p:?}");

@@ -184,7 +184,7 @@ pub fn fit(
             }
             let xt = Tensor::from_slice(&x, (chunk.len(), data.dim), &dev)?;
             let yt = Tensor::from_slice(&y, (chunk.len(), 2), &dev)?;
-            let l = (p.mlp.forward(&xt)? - yt)?.sqr()?.sum_keepdim(1)?.mean_all()?;
+            let l = (p.forward(&xt)? - yt)?.sqr()?.sum_keepdim(1)?.mean_all()?;
             let grads = l.backward()?;
             let gs: Vec<Option<Tensor>> = vs.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             let v = l.to_scalar::<f32>()?;

@@ -43,7 +43,7 @@ pub fn train_gail(
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     let cfg = rs.cfg;
     let d = rs.layout.input_dim();
-    let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, "gail", cfg.seed)?;
+    let mut policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, "gail", cfg.seed)?;
     let disc_map = VarMap::new();
     let vb = VarBuilder::from_varmap(&disc_map, DType::F32, &Device::Cpu);
     let disc = Mlp::new(d + 2, &cfg.hidden, 1, vb.pp("disc")).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -54,6 +54,9 @@ pub fn train_gail(
     let t0 = std::time::Instant::now();
     let Split { demos: expert, val, train_eps, .. } = split_demonstrations(rs, episodes);
     anyhow::ensure!(!expert.is_empty(), "GAIL: no demonstrations to learn from");
+    if cfg.normalize_inputs {
+        policy.fit_normalization(&expert.rows, cfg.min_input_std)?;
+    }
     // The states the policy is trained on: the demonstrations' and, from round 2, its own.
     let mut states = Dataset::new(d);
     states.extend(expert.clone());
@@ -81,7 +84,7 @@ pub fn train_gail(
             let ge = labels_tensor(&expert, &ie)?;
             let sp = rows_tensor(&states, &ip)?;
             // Discriminator: demonstrations 1, policy 0.
-            let gp = policy.mlp.forward(&sp)?.detach();
+            let gp = policy.forward(&sp)?.detach();
             let le = disc.forward(&Tensor::cat(&[&se, &ge], 1)?)?;
             let lp = disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)?;
             let ld = ((softplus(&(le * -1.0)?)?.mean_all()? + softplus(&lp)?.mean_all()?)? * 0.5)?;
@@ -89,7 +92,7 @@ pub fn train_gail(
             let gs: Vec<Option<Tensor>> = dv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             adam_d.apply(&dv, &gs, 1.0)?;
             // Policy: make its pairs look like the demonstrations'.
-            let gp = policy.mlp.forward(&sp)?;
+            let gp = policy.forward(&sp)?;
             let lg = softplus(&(disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)? * -1.0)?)?.mean_all()?;
             let grads = lg.backward()?;
             let gs: Vec<Option<Tensor>> = pv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();

@@ -119,6 +119,11 @@ pub struct NavMeta {
     pub hidden: Vec<usize>,
     /// How it was trained: lure, dagger, bc or gail.
     pub method: String,
+    /// Input standardisation: each input minus `input_mean`, times `input_scale` (empty: none).
+    #[serde(default)]
+    pub input_mean: Vec<f32>,
+    #[serde(default)]
+    pub input_scale: Vec<f32>,
     /// Free-form training record (config, data, losses, wall time).
     #[serde(default)]
     pub record: serde_json::Value,
@@ -129,6 +134,8 @@ pub struct NavPolicy {
     pub meta: NavMeta,
     pub varmap: VarMap,
     pub mlp: Mlp,
+    /// `meta.input_mean` and `meta.input_scale` as (1, d) tensors.
+    norm: Option<(Tensor, Tensor)>,
 }
 
 fn side(path: &Path) -> PathBuf {
@@ -142,8 +149,66 @@ impl NavPolicy {
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
         let mlp = Mlp::new(layout.input_dim(), hidden, 2, vb.pp("nav")).map_err(|e| anyhow::anyhow!("{e}"))?;
         crate::nn::seeded_init(&varmap, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let meta = NavMeta { layout, hidden: hidden.to_vec(), method: method.into(), record: serde_json::Value::Null };
-        Ok(Self { meta, varmap, mlp })
+        let meta = NavMeta {
+            layout,
+            hidden: hidden.to_vec(),
+            method: method.into(),
+            input_mean: Vec::new(),
+            input_scale: Vec::new(),
+            record: serde_json::Value::Null,
+        };
+        Ok(Self { meta, varmap, mlp, norm: None })
+    }
+
+    /// Standardises the inputs by the mean and standard deviation (at least `min_std`) of `rows`.
+    pub fn fit_normalization(&mut self, rows: &[f32], min_std: f32) -> anyhow::Result<()> {
+        let d = self.meta.layout.input_dim();
+        let n = rows.len() / d.max(1);
+        anyhow::ensure!(n > 0, "nav policy: no rows to standardise the inputs by");
+        let (mut sum, mut sq) = (vec![0.0f64; d], vec![0.0f64; d]);
+        for row in rows.chunks_exact(d) {
+            for ((s, q), v) in sum.iter_mut().zip(&mut sq).zip(row) {
+                *s += f64::from(*v);
+                *q += f64::from(*v) * f64::from(*v);
+            }
+        }
+        let mean: Vec<f32> = sum.iter().map(|s| (s / n as f64) as f32).collect();
+        let scale = sum
+            .iter()
+            .zip(&sq)
+            .map(|(s, q)| {
+                let m = s / n as f64;
+                let std = (q / n as f64 - m * m).max(0.0).sqrt() as f32;
+                1.0 / std.max(min_std)
+            })
+            .collect();
+        self.meta.input_mean = mean;
+        self.meta.input_scale = scale;
+        self.norm = Self::norm_tensors(&self.meta)?;
+        Ok(())
+    }
+
+    fn norm_tensors(meta: &NavMeta) -> anyhow::Result<Option<(Tensor, Tensor)>> {
+        let d = meta.layout.input_dim();
+        if meta.input_mean.is_empty() && meta.input_scale.is_empty() {
+            return Ok(None);
+        }
+        anyhow::ensure!(
+            meta.input_mean.len() == d && meta.input_scale.len() == d,
+            "input_mean / input_scale: {} / {} values for {d} inputs",
+            meta.input_mean.len(),
+            meta.input_scale.len()
+        );
+        let t = |v: &[f32]| Tensor::from_slice(v, (1, d), &Device::Cpu);
+        Ok(Some((t(&meta.input_mean)?, t(&meta.input_scale)?)))
+    }
+
+    /// The goals for a batch of input rows (standardised first, when the policy is).
+    pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        match &self.norm {
+            Some((mean, scale)) => self.mlp.forward(&x.broadcast_sub(mean)?.broadcast_mul(scale)?),
+            None => self.mlp.forward(x),
+        }
     }
 
     /// Goals (x, y) for `n` input rows.
@@ -151,7 +216,7 @@ impl NavPolicy {
         let d = self.meta.layout.input_dim();
         anyhow::ensure!(rows.len() == n * d, "nav policy: {} inputs for {n} rows of {d}", rows.len());
         let x = Tensor::from_slice(rows, (n, d), &Device::Cpu)?;
-        let y = self.mlp.forward(&x)?.to_vec2::<f32>()?;
+        let y = self.forward(&x)?.to_vec2::<f32>()?;
         Ok(y.into_iter().map(|r| [r[0], r[1]]).collect())
     }
 
@@ -187,6 +252,7 @@ impl NavPolicy {
         p.varmap.load(path).map_err(|e| anyhow::anyhow!("{e}")).with_context(|| {
             format!("nav policy {}: loading weights (wrong shapes or a damaged file?)", path.display())
         })?;
+        p.norm = Self::norm_tensors(&meta).with_context(|| format!("nav policy {}", json.display()))?;
         p.meta = meta;
         Ok(p)
     }
@@ -231,6 +297,40 @@ mod tests {
         assert!((s[3] - 2.0).abs() < 1e-5 && s[4].abs() < 1e-5, "{s:?}");
         // 25 s since the command, / 10, at most 2.
         assert_eq!(s[5], 2.0);
+    }
+
+    #[test]
+    fn standardised_inputs_have_zero_mean_and_unit_spread_and_survive_save_load() {
+        let l = layout();
+        let d = l.input_dim();
+        let mut p = NavPolicy::new(l.clone(), &[16], "bc", 1).unwrap();
+        // Column c takes the values c +- (c + 1) * 0.1; the last column is constant.
+        let rows: Vec<f32> = (0..2)
+            .flat_map(|k| {
+                let sign = if k == 0 { -1.0 } else { 1.0 };
+                (0..d).map(move |c| if c + 1 == d { 3.0 } else { c as f32 + sign * (c as f32 + 1.0) * 0.1 })
+            })
+            .collect();
+        p.fit_normalization(&rows, 0.05).unwrap();
+        assert!((p.meta.input_mean[2] - 2.0).abs() < 1e-5);
+        assert!((p.meta.input_scale[2] - 1.0 / 0.3).abs() < 1e-3, "{}", p.meta.input_scale[2]);
+        // A constant input is divided by the floor, not by zero.
+        assert_eq!(p.meta.input_scale[d - 1], 1.0 / 0.05);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("nav.safetensors");
+        p.save(&path).unwrap();
+        let q = NavPolicy::load(&path, &l).unwrap();
+        assert_eq!(p.predict(&rows, 2).unwrap(), q.predict(&rows, 2).unwrap());
+        // The network sees the standardised rows: a plain policy with the same weights differs.
+        let plain = NavPolicy::new(l.clone(), &[16], "bc", 1).unwrap();
+        assert_ne!(plain.predict(&rows, 2).unwrap(), q.predict(&rows, 2).unwrap());
+        // Statistics of the wrong length are refused, naming the file.
+        let json = crate::nn::sidecar(&path, ".json");
+        let mut meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        meta["input_scale"] = serde_json::json!([1.0, 2.0]);
+        std::fs::write(&json, meta.to_string()).unwrap();
+        let e = format!("{:#}", NavPolicy::load(&path, &l).err().unwrap());
+        assert!(e.contains("input_scale") && e.contains("nav.safetensors.json"), "{e}");
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! Robots driven through a reconstructed episode in the simulator, by the local expert, the policy, or
 //! a mixture: what DAgger rolls out and labels (IV-C) and what the evaluation measures (V-C). The scene
 //! can be scaled (terrain scaling, IV-C and V-C): obstacle positions and footprints, goals and the
-//! recorded trajectory scale about the episode's start; the person moves with the layout.
+//! recorded trajectory scale about the episode's start (uniformly, or tile by tile); the person moves with
+//! the layout.
 
 use super::cueing::{Cueing, Timeline, expert_goal};
 use super::data::Dataset;
@@ -13,7 +14,7 @@ use crate::locomotion::VelocityTracker;
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
 use crate::rng::Rng;
 use crate::scene::{Episode, Scene};
-use crate::sim::{PhysicalParams, SimWorld};
+use crate::sim::{PhysicalParams, SimWorld, sample_params};
 use std::collections::HashMap;
 
 /// An episode ready to simulate, at one terrain scale.
@@ -31,32 +32,152 @@ pub struct NavEpisode {
     pub reference: Vec<Vec3>,
 }
 
-fn scale_obstacle(o: &ObstacleConfig, about: Vec3, s: f32) -> ObstacleConfig {
-    let at = |p: [f32; 2]| [about.x + s * (p[0] - about.x), about.y + s * (p[1] - about.y)];
-    match o {
-        ObstacleConfig::Box { position_m, size_m, yaw_rad } => ObstacleConfig::Box {
-            position_m: at(*position_m),
-            size_m: [size_m[0] * s, size_m[1] * s, size_m[2]],
-            yaw_rad: *yaw_rad,
-        },
-        ObstacleConfig::Cylinder { position_m, radius_m, height_m } => {
-            ObstacleConfig::Cylinder { position_m: at(*position_m), radius_m: radius_m * s, height_m: *height_m }
+/// Terrain scaling (paper IV-C, V-C): the scene stretched about the episode's start, in its start frame
+/// (u forward, v left). `Uniform(s)`: every distance times s (the evaluation's five instances). `Tiles`:
+/// the episode's extent cut into bands along u and along v, each band stretched by its own factor, so
+/// each of the n x n tiles is scaled by its bands' pair of factors and neighbouring tiles still meet
+/// (training's randomised spacing between obstacles and goals).
+#[derive(Debug, Clone, PartialEq)]
+pub enum TerrainScaling {
+    Uniform(f32),
+    Tiles { u: Vec<f32>, v: Vec<f32> },
+}
+
+impl TerrainScaling {
+    /// `n` x `n` tiles, each band's factor drawn uniformly from `range`.
+    pub fn tiles(n: usize, range: [f32; 2], rng: &mut Rng) -> Self {
+        let mut draw = || (0..n.max(1)).map(|_| rng.in_range(range)).collect();
+        let u = draw();
+        let v = draw();
+        TerrainScaling::Tiles { u, v }
+    }
+
+    /// The mean factor (what a uniform scaling of the same scene would be).
+    pub fn mean(&self) -> f32 {
+        match self {
+            TerrainScaling::Uniform(s) => *s,
+            TerrainScaling::Tiles { u, v } => {
+                let g = |f: &[f32]| f.iter().sum::<f32>() / f.len().max(1) as f32;
+                (g(u) * g(v)).sqrt()
+            }
         }
-        ObstacleConfig::Tire { position_m, outer_radius_m, width_m, height_m } => ObstacleConfig::Tire {
-            position_m: at(*position_m),
-            outer_radius_m: outer_radius_m * s,
-            width_m: width_m * s,
-            height_m: *height_m,
-        },
+    }
+}
+
+/// One axis of a warp: band `k` of `factors` covers [lo + k w, lo + (k + 1) w] (the outer bands reach on
+/// to infinity); the position 0 (the start) stays put.
+#[derive(Debug, Clone)]
+struct Bands {
+    lo: f32,
+    width: f32,
+    factors: Vec<f32>,
+}
+
+impl Bands {
+    /// The stretched position of `x`: the integral of the bands' factors from 0 to `x`.
+    fn map(&self, x: f32) -> f32 {
+        let n = self.factors.len();
+        self.factors
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let a = if k == 0 { f32::NEG_INFINITY } else { self.lo + k as f32 * self.width };
+                let b = if k + 1 == n { f32::INFINITY } else { self.lo + (k + 1) as f32 * self.width };
+                f * (x.clamp(a, b) - 0.0f32.clamp(a, b))
+            })
+            .sum()
+    }
+
+    fn factor_at(&self, x: f32) -> f32 {
+        let k = ((x - self.lo) / self.width.max(1e-6)).floor().clamp(0.0, (self.factors.len() - 1) as f32) as usize;
+        self.factors[k]
+    }
+}
+
+/// A terrain scaling laid over one episode.
+#[derive(Debug, Clone)]
+struct Warp {
+    about: Pose,
+    u: Bands,
+    v: Bands,
+}
+
+impl Warp {
+    fn new(scaling: &TerrainScaling, about: Pose, points: &[Vec3]) -> Self {
+        let (fu, fv) = match scaling {
+            TerrainScaling::Uniform(s) => (vec![*s], vec![*s]),
+            TerrainScaling::Tiles { u, v } => (u.clone(), v.clone()),
+        };
+        let local: Vec<Vec3> = points.iter().map(|p| about.inverse().transform_point(*p)).collect();
+        let bands = |f: Vec<f32>, c: fn(&Vec3) -> f32| {
+            let lo = local.iter().map(c).fold(0.0f32, f32::min);
+            let hi = local.iter().map(c).fold(0.0f32, f32::max);
+            let width = ((hi - lo) / f.len().max(1) as f32).max(1e-3);
+            Bands { lo, width, factors: if f.is_empty() { vec![1.0] } else { f } }
+        };
+        Self { about, u: bands(fu, |p| p.x), v: bands(fv, |p| p.y) }
+    }
+
+    /// Where a ground point goes (its height kept).
+    fn point(&self, p: Vec3) -> Vec3 {
+        let l = self.about.inverse().transform_point(p);
+        let w = self.about.transform_point(Vec3::new(self.u.map(l.x), self.v.map(l.y), l.z));
+        Vec3::new(w.x, w.y, p.z)
+    }
+
+    /// The footprint scale at a point (the geometric mean of its bands' factors).
+    fn size_at(&self, p: Vec3) -> f32 {
+        let l = self.about.inverse().transform_point(p);
+        (self.u.factor_at(l.x) * self.v.factor_at(l.y)).sqrt()
+    }
+
+    fn obstacle(&self, o: &ObstacleConfig) -> ObstacleConfig {
+        let at = |p: [f32; 2]| {
+            let q = self.point(Vec3::new(p[0], p[1], 0.0));
+            ([q.x, q.y], self.size_at(Vec3::new(p[0], p[1], 0.0)))
+        };
+        match o {
+            ObstacleConfig::Box { position_m, size_m, yaw_rad } => {
+                let (p, s) = at(*position_m);
+                ObstacleConfig::Box {
+                    position_m: p,
+                    size_m: [size_m[0] * s, size_m[1] * s, size_m[2]],
+                    yaw_rad: *yaw_rad,
+                }
+            }
+            ObstacleConfig::Cylinder { position_m, radius_m, height_m } => {
+                let (p, s) = at(*position_m);
+                ObstacleConfig::Cylinder { position_m: p, radius_m: radius_m * s, height_m: *height_m }
+            }
+            ObstacleConfig::Tire { position_m, outer_radius_m, width_m, height_m } => {
+                let (p, s) = at(*position_m);
+                ObstacleConfig::Tire {
+                    position_m: p,
+                    outer_radius_m: outer_radius_m * s,
+                    width_m: width_m * s,
+                    height_m: *height_m,
+                }
+            }
+        }
     }
 }
 
 impl NavEpisode {
-    pub fn new(scene: &Scene, e: &Episode, scale: f32, name: String) -> Self {
-        let about = e.start_pose.translation;
-        let sp = |p: Vec3| Vec3::new(about.x + scale * (p.x - about.x), about.y + scale * (p.y - about.y), p.z);
+    pub fn new(scene: &Scene, e: &Episode, scaling: &TerrainScaling, name: String) -> Self {
+        let scale = scaling.mean();
+        // The extent the tiles cover: the recorded path, the goals, the person and the obstacles.
+        let mut extent: Vec<Vec3> = e.trajectory.iter().map(|(_, p)| *p).collect();
+        extent.extend(e.goals.iter().map(|(_, g)| *g));
+        extent.extend(e.gestures.iter().map(|(_, h)| Vec3::from_array(h.pelvis_m)));
+        extent.extend(scene.obstacles.iter().map(|o| {
+            let p = o.shape.position();
+            Vec3::new(p[0], p[1], 0.0)
+        }));
+        let warp = Warp::new(scaling, yaw_frame(&e.start_pose), &extent);
+        let sp = |p: Vec3| warp.point(p);
         let obstacles: Vec<(ObstacleConfig, bool)> =
-            scene.obstacles.iter().map(|o| (scale_obstacle(&o.shape, about, scale), o.distractor)).collect();
+            scene.obstacles.iter().map(|o| (warp.obstacle(&o.shape), o.distractor)).collect();
+        let about = e.start_pose.translation;
         let terrain = SceneConfig {
             name: format!("{name} x{scale}"),
             obstacles: obstacles.iter().map(|(o, _)| o.clone()).collect(),
@@ -198,7 +319,7 @@ impl GoalSource for Goals {
 pub struct RolloutOptions {
     pub robots: usize,
     pub cue_probability: f32,
-    /// Augment (keypoint noise, paraphrases, modality dropout, pushes): training.
+    /// Augment (keypoint noise, paraphrases, modality dropout, pushes, physical parameters): training.
     pub augment: bool,
     pub collect: bool,
     /// Steps to keep going once the timeline has ended (holding its last cue).
@@ -210,14 +331,18 @@ pub struct RolloutOptions {
 pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &RolloutOptions) -> anyhow::Result<RolloutOut> {
     let s = rs.setup;
     let n = opt.robots.max(1);
+    let mut rngs: Vec<Rng> = (0..n).map(|i| Rng::fork(opt.seed, i as u64)).collect();
     let mut world = SimWorld::new(&s.sim_cfg, &s.robot_cfg, s.model.clone(), &ep.terrain);
-    for _ in 0..n {
-        let i = world.add_robot(ep.start, PhysicalParams::nominal(&s.robot_cfg));
+    let nominal = PhysicalParams::nominal(&s.robot_cfg);
+    for r in rngs.iter_mut() {
+        // Training: each robot's mass, centre of mass, inertia, friction and motor strength drawn from the
+        // simulator's randomisation ranges (configs/sim.toml [randomization]).
+        let params = if opt.augment { sample_params(&s.sim_cfg.randomization, &nominal, r) } else { nominal };
+        let i = world.add_robot(ep.start, params);
         world.reset_robot_with_joints(i, ep.start, ep.start_joints.as_ref());
     }
     let trackers = (0..n).map(|_| (rs.tracker)()).collect::<anyhow::Result<Vec<_>>>()?;
     let mut lp = ClosedLoop::new(world, trackers, rs.planner.clone());
-    let mut rngs: Vec<Rng> = (0..n).map(|i| Rng::fork(opt.seed, i as u64)).collect();
     let mut cueing: Vec<Cueing> = (0..n).map(|_| Cueing::new(opt.cue_probability, rs.cfg.reach_m)).collect();
     // Per robot and episode: the wording of each command, and which modalities are dropped.
     let mut wording: Vec<HashMap<String, String>> = vec![HashMap::new(); n];
@@ -344,6 +469,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
 mod tests {
     use super::*;
     use crate::nav::cueing::Cue;
+    use std::f32::consts::FRAC_PI_2;
 
     /// Where the right arm's ray (shoulder through wrist) meets the ground.
     fn pointed_at(h: &crate::log::HumanMsg) -> Vec3 {
@@ -388,11 +514,51 @@ mod tests {
             episodes: vec![e.clone()],
         };
         for s in [0.8f32, 1.0, 1.25] {
-            let ep = NavEpisode::new(&scene, &e, s, "t".into());
+            let ep = NavEpisode::new(&scene, &e, &TerrainScaling::Uniform(s), "t".into());
             let last = ep.timeline.cues.last().unwrap();
             assert!((last.goal - target * s).length() < 1e-4);
             let h = ep.timeline.cues[0].human.as_ref().unwrap();
             assert!((pointed_at(h) - last.goal).length() < 1e-3, "scale {s}: points at {:?}", pointed_at(h));
+        }
+    }
+
+    #[test]
+    fn tile_scaling_stretches_each_band_by_its_factor_and_keeps_the_start() {
+        // A start at (1, 2) facing +y: u runs along world +y, v along world -x.
+        let about = Pose::from_parts(Vec3::new(1.0, 2.0, 0.3), crate::geom::Quat::from_rotation_z(FRAC_PI_2));
+        let extent =
+            [Vec3::new(1.0, 2.0, 0.0), Vec3::new(1.0, 8.0, 0.0), Vec3::new(-2.0, 2.0, 0.0), Vec3::new(1.0, 2.0, 0.0)];
+        // Uniform: every distance times s about the start.
+        let w = Warp::new(&TerrainScaling::Uniform(0.8), about, &extent);
+        let p = Vec3::new(3.0, 5.0, 0.4);
+        let q = w.point(p);
+        assert!((q - Vec3::new(1.0 + 0.8 * 2.0, 2.0 + 0.8 * 3.0, 0.4)).length() < 1e-5, "{q:?}");
+        // Tiles: u spans 0..6 m (bands of 2 m), v spans 0..3 m (bands of 1 m).
+        let tiles = TerrainScaling::Tiles { u: vec![0.8, 1.2, 1.0], v: vec![1.25, 0.75, 1.0] };
+        let w = Warp::new(&tiles, about, &extent);
+        assert!((w.point(about.translation) - about.translation).length() < 1e-5, "the start stays");
+        let along = |u: f32| w.point(Vec3::new(1.0, 2.0 + u, 0.0)).y - 2.0;
+        assert!((along(2.0) - 1.6).abs() < 1e-5 && (along(4.0) - 4.0).abs() < 1e-5 && (along(7.0) - 7.0).abs() < 1e-5);
+        // Behind the start: the first band's factor reaches on.
+        assert!((along(-1.0) + 0.8).abs() < 1e-5);
+        // Across (v = left of the heading = world -x): band 1 (1..2 m) is squeezed by 0.75.
+        let across = |v: f32| 1.0 - w.point(Vec3::new(1.0 - v, 2.0, 0.0)).x;
+        assert!((across(1.0) - 1.25).abs() < 1e-5 && (across(2.0) - 2.0).abs() < 1e-5);
+        // Continuous and increasing across band edges; footprints follow the local pair of factors.
+        let mut last = f32::MIN;
+        for k in 0..200 {
+            let a = along(-2.0 + 0.05 * k as f32);
+            assert!(a > last);
+            last = a;
+        }
+        assert!((w.size_at(Vec3::new(1.0, 3.0, 0.0)) - (0.8f32 * 1.25).sqrt()).abs() < 1e-5);
+        // Drawn tiles take their factors from the range.
+        match TerrainScaling::tiles(3, [0.75, 1.25], &mut Rng::seed(4)) {
+            TerrainScaling::Tiles { u, v } => {
+                assert!(u.len() == 3 && v.len() == 3);
+                assert!(u.iter().chain(&v).all(|f| (0.75..=1.25).contains(f)));
+            }
+            other => panic!("{other:?}"),
         }
     }
 

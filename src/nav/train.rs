@@ -5,7 +5,7 @@
 use super::cueing::{Timeline, expert_goal};
 use super::data::{Dataset, fit, loss};
 use super::policy::{NavPolicy, input_row};
-use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, rollout};
+use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
 use crate::geom::{Pose, Quat, Vec3};
 use crate::nn::Adam;
 use crate::rng::Rng;
@@ -134,8 +134,12 @@ pub(super) fn on_policy(
         .map(|(k, &&(scene, e, ref name))| {
             let seed = seed ^ (k as u64).wrapping_mul(0x9e37_79b9);
             let mut r = Rng::seed(seed);
-            let scale = if augment { r.in_range(cfg.terrain_scale) } else { 1.0 };
-            let mut ep = NavEpisode::new(scene, e, scale, name.clone());
+            let scaling = if augment {
+                TerrainScaling::tiles(cfg.terrain_tiles, cfg.terrain_scale, &mut r)
+            } else {
+                TerrainScaling::Uniform(1.0)
+            };
+            let mut ep = NavEpisode::new(scene, e, &scaling, name.clone());
             if augment {
                 ep.add_distractors(cfg, &mut r);
             }
@@ -296,7 +300,10 @@ pub fn train(
     let (mut policy, mut adam, mut data, mut rounds) = match checkpoint {
         Some(c) if c.resume => load_checkpoint(&c, rs, method)?,
         _ => {
-            let policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
+            let mut policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
+            if cfg.normalize_inputs && !demos.is_empty() {
+                policy.fit_normalization(&demos.rows, cfg.min_input_std)?;
+            }
             // Before any fitting: what the validation losses fall from.
             let r0 = Round {
                 round: 0,
