@@ -78,7 +78,15 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
         assert!(r[k].is_number(), "{k}: {r}");
     }
     for s in ["come-here", "go-there"] {
-        assert!(r["scenarios"][s]["success_rate"].is_number() && r["scenarios"][s]["navigation_error_m"].is_number());
+        let sc = &r["scenarios"][s];
+        assert!(sc["success_rate"].is_number() && sc["navigation_error_m"].is_number());
+        // One scale: its success is the scenario's; every failed run is listed with the criterion's verdict.
+        let rate = sc["success_rate"].as_f64().unwrap();
+        assert_eq!(sc["success_by_scale"]["1"].as_f64(), Some(rate), "{sc}");
+        let failures = sc["failures"].as_array().unwrap();
+        let runs = sc["runs"].as_f64().unwrap();
+        assert!((failures.len() as f64 - runs * (1.0 - rate)).abs() < 1e-3, "{sc}");
+        assert!(failures.iter().all(|f| f["detail"].as_str().is_some_and(|d| d.contains("final position"))), "{sc}");
     }
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("| come-here |") && md.contains("0.9715"), "{md}");
