@@ -93,15 +93,15 @@ pub fn evaluate(
                 None => Driver::Expert,
             };
             let out = rollout(rs, &ep, driver, &opt)?;
+            // Stop: where the robot was meant to halt is the last target goal (the rod lowered where the
+            // robot was when the person said stop).
+            let stop_ref = ep.timeline.cues.last().map(|c| vec![c.goal]).unwrap_or_default();
+            let reference = if ep.scenario == "stop" { &stop_ref } else { &ep.reference };
             let per_robot = out
                 .trajectories
                 .iter()
                 .zip(&out.touched_tire)
                 .map(|(traj, touched)| {
-                    // Stop: where the robot was meant to halt is the last target goal (the rod lowered
-                    // where the robot was when the person said stop).
-                    let stop_ref = ep.timeline.cues.last().map(|c| vec![c.goal]).unwrap_or_default();
-                    let reference = if ep.scenario == "stop" { &stop_ref } else { &ep.reference };
                     let mut verdict = success(&ep.scenario, &ep.obstacles, reference, traj);
                     if ep.scenario == "zigzag" && *touched {
                         verdict.success = false;

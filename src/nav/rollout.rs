@@ -44,9 +44,12 @@ pub enum TerrainScaling {
 }
 
 impl TerrainScaling {
-    /// `n` x `n` tiles, each band's factor drawn uniformly from `range`.
+    /// `n` x `n` tiles, each band's factor drawn uniformly from `range`; one tile: one factor for the scene.
     pub fn tiles(n: usize, range: [f32; 2], rng: &mut Rng) -> Self {
-        let mut draw = || (0..n.max(1)).map(|_| rng.in_range(range)).collect();
+        if n <= 1 {
+            return TerrainScaling::Uniform(rng.in_range(range));
+        }
+        let mut draw = || (0..n).map(|_| rng.in_range(range)).collect();
         let u = draw();
         let v = draw();
         TerrainScaling::Tiles { u, v }
@@ -98,6 +101,8 @@ impl Bands {
 #[derive(Debug, Clone)]
 struct Warp {
     about: Pose,
+    /// `about`'s inverse: world to the start frame.
+    to_local: Pose,
     u: Bands,
     v: Bands,
 }
@@ -108,26 +113,27 @@ impl Warp {
             TerrainScaling::Uniform(s) => (vec![*s], vec![*s]),
             TerrainScaling::Tiles { u, v } => (u.clone(), v.clone()),
         };
-        let local: Vec<Vec3> = points.iter().map(|p| about.inverse().transform_point(*p)).collect();
+        let to_local = about.inverse();
+        let local: Vec<Vec3> = points.iter().map(|p| to_local.transform_point(*p)).collect();
         let bands = |f: Vec<f32>, c: fn(&Vec3) -> f32| {
             let lo = local.iter().map(c).fold(0.0f32, f32::min);
             let hi = local.iter().map(c).fold(0.0f32, f32::max);
             let width = ((hi - lo) / f.len().max(1) as f32).max(1e-3);
             Bands { lo, width, factors: if f.is_empty() { vec![1.0] } else { f } }
         };
-        Self { about, u: bands(fu, |p| p.x), v: bands(fv, |p| p.y) }
+        Self { about, to_local, u: bands(fu, |p| p.x), v: bands(fv, |p| p.y) }
     }
 
     /// Where a ground point goes (its height kept).
     fn point(&self, p: Vec3) -> Vec3 {
-        let l = self.about.inverse().transform_point(p);
+        let l = self.to_local.transform_point(p);
         let w = self.about.transform_point(Vec3::new(self.u.map(l.x), self.v.map(l.y), l.z));
         Vec3::new(w.x, w.y, p.z)
     }
 
     /// The footprint scale at a point (the geometric mean of its bands' factors).
     fn size_at(&self, p: Vec3) -> f32 {
-        let l = self.about.inverse().transform_point(p);
+        let l = self.to_local.transform_point(p);
         (self.u.factor_at(l.x) * self.v.factor_at(l.y)).sqrt()
     }
 
@@ -233,10 +239,13 @@ impl NavEpisode {
         keep_clear.extend(self.timeline.cues.iter().map(|c| c.goal));
         keep_clear
             .extend(self.timeline.cues.iter().filter_map(|c| c.human.as_ref()).map(|h| Vec3::from_array(h.pelvis_m)));
-        let obstacle_at = |o: &ObstacleConfig| match o {
-            ObstacleConfig::Box { position_m, size_m, .. } => (*position_m, 0.5 * size_m[0].hypot(size_m[1])),
-            ObstacleConfig::Cylinder { position_m, radius_m, .. } => (*position_m, *radius_m),
-            ObstacleConfig::Tire { position_m, outer_radius_m, .. } => (*position_m, *outer_radius_m),
+        let obstacle_at = |o: &ObstacleConfig| {
+            let reach = match o {
+                ObstacleConfig::Box { size_m, .. } => 0.5 * size_m[0].hypot(size_m[1]),
+                ObstacleConfig::Cylinder { radius_m, .. } => *radius_m,
+                ObstacleConfig::Tire { outer_radius_m, .. } => *outer_radius_m,
+            };
+            (o.position(), reach)
         };
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
         for p in &keep_clear {
@@ -552,6 +561,8 @@ mod tests {
             last = a;
         }
         assert!((w.size_at(Vec3::new(1.0, 3.0, 0.0)) - (0.8f32 * 1.25).sqrt()).abs() < 1e-5);
+        // One tile: one factor for the whole scene.
+        assert!(matches!(TerrainScaling::tiles(1, [0.75, 1.25], &mut Rng::seed(4)), TerrainScaling::Uniform(_)));
         // Drawn tiles take their factors from the range.
         match TerrainScaling::tiles(3, [0.75, 1.25], &mut Rng::seed(4)) {
             TerrainScaling::Tiles { u, v } => {
