@@ -76,26 +76,36 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     println!("tracker {} , {} robots per test, {:.1} s", report.tracker, report.robots, wall_s);
-    println!("{:>8} {:>9} {:>12} {:>12} {:>6}", "v m/s", "w rad/s", "|dv| m/s", "|dw| rad/s", "falls");
+    println!(
+        "{:>8} {:>9} {:>12} {:>12} {:>14} {:>14} {:>6}",
+        "v m/s", "w rad/s", "|dv| m/s", "|dw| rad/s", "|mean dv| m/s", "|mean dw| r/s", "falls"
+    );
     for c in &report.grid {
         println!(
-            "{:>8.2} {:>9.2} {:>12.3} {:>12.3} {:>5.0}%",
+            "{:>8.2} {:>9.2} {:>12.3} {:>12.3} {:>14.3} {:>14.3} {:>5.0}%",
             c.speed_mps,
             c.yaw_rate_radps,
             c.lin_vel_error_mps,
             c.yaw_rate_error_radps,
+            c.lin_vel_bias_mps,
+            c.yaw_rate_bias_radps,
             c.fall_rate * 100.0
         );
     }
     println!(
-        "mean velocity error {:.3} m/s, yaw-rate error {:.3} rad/s, falls {:.1}%",
+        "mean velocity error {:.3} m/s, yaw-rate error {:.3} rad/s (of the mean velocity: {:.3} m/s, {:.3} rad/s), falls {:.1}%",
         report.lin_vel_error_mps,
         report.yaw_rate_error_radps,
+        report.lin_vel_bias_mps,
+        report.yaw_rate_bias_radps,
         report.fall_rate * 100.0
     );
     println!("standing drift {:.3} m", report.stand_drift_m);
     for (h, r) in &report.box_clear_rate {
-        println!("box {h} m cleared by {:.0}%", r * 100.0);
+        println!("box {h} m cleared by {:.0}% (at 0.8 m/s)", r * 100.0);
+    }
+    for (v, r) in &report.box_clear_rate_by_speed {
+        println!("box 0.15 m at {v} m/s cleared by {:.0}%", r * 100.0);
     }
     println!("tire gap passed by {:.0}%", report.tire_pass_rate * 100.0);
     Ok(ExitCode::SUCCESS)

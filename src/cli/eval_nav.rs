@@ -17,7 +17,8 @@ pub struct NavEvalArgs {
     /// The policy (from `lure train nav`); `expert` evaluates the local expert itself.
     #[arg(long, value_name = "FILE")]
     pub policy: PathBuf,
-    /// Robots per episode and scale [default: the config's eval_robots, 20].
+    /// Robots per episode and scale [default: the config's eval_robots, 20]; the first is nominal, the
+    /// others' physics (mass, inertia, friction, motor strength) randomised.
     #[arg(long)]
     pub robots: Option<usize>,
     /// Print JSON.

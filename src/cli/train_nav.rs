@@ -45,8 +45,13 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     // GAIL's training loss is its adversarial (generator) loss, not a squared distance.
     let train_loss_unit = if a.method == Method::Gail { "(generator, nats)" } else { "m^2" };
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, Some(checkpoint), |r: &Round| {
+        let held = if r.held_share.is_finite() {
+            format!(", cueing held {:.0}% of the steps", 100.0 * r.held_share)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy), {:.0} s",
+            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy){held}, {:.0} s",
             r.round,
             cfg.dagger_iterations.max(1),
             r.rows,
@@ -73,6 +78,9 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     if let serde_json::Value::Object(m) = more {
         record.extend(m);
     }
+    // A run without checkpoints (GAIL) records its config and rounds here.
+    record.entry("config").or_insert(serde_json::to_value(cfg)?);
+    record.entry("rounds").or_insert(serde_json::to_value(&rounds)?);
     policy.meta.record = serde_json::Value::Object(record);
     policy.save(&a.out)?;
     eprintln!("wrote {} ({:.0} s)", a.out.display(), t0.elapsed().as_secs_f64());

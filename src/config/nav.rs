@@ -27,6 +27,9 @@ pub struct NavConfig {
     pub min_input_std: f32,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
+    /// GAIL: weight of the squared distance by which a goal exceeds `max_goal_m` in the generator's loss
+    /// (nats / m^2), keeping its goals in the action space. Default 10.
+    pub gail_goal_bound_weight: f32,
     /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
     pub reach_m: f32,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
@@ -71,7 +74,8 @@ pub struct NavConfig {
     pub distractor_size_m: [f32; 2],
     /// Their height, m. Default [0.1, 0.4].
     pub distractor_height_m: [f32; 2],
-    /// Evaluation: the terrain scale factors (paper: five) and robots per episode (paper: 20).
+    /// Evaluation: the terrain scale factors (paper: five) and robots per episode (paper: 20); robot 0 is
+    /// nominal, the others' physics are drawn from the simulator's randomisation ranges.
     pub eval_scales: Vec<f32>,
     pub eval_robots: usize,
     /// Share of the sessions (per subject, by file) held out from training for the held-out evaluation.
@@ -89,6 +93,7 @@ impl Default for NavConfig {
             normalize_inputs: true,
             min_input_std: 0.05,
             max_goal_m: 1.5,
+            gail_goal_bound_weight: 10.0,
             reach_m: 0.3,
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
@@ -143,6 +148,9 @@ impl ConfigFile for NavConfig {
         }
         if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
             return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");
+        }
+        if !(self.gail_goal_bound_weight >= 0.0) {
+            return bad("gail_goal_bound_weight", "expected a weight >= 0");
         }
         if !(self.min_input_std > 0.0) {
             return bad("min_input_std", "expected a positive standard deviation");

@@ -84,6 +84,7 @@ pub fn evaluate(
                 robots,
                 cue_probability: 0.0,
                 augment: false,
+                vary_robots: true,
                 collect: false,
                 extra_steps: EXTRA_STEPS,
                 seed: seed ^ (k as u64) << 8 ^ scale.to_bits() as u64,

@@ -2,10 +2,15 @@
 //!
 //! - a grid of commands, v in {0, 0.25, 0.5, 0.75, 1.0} m/s x yaw rate in {-pi/3, 0, +pi/3} rad/s, 10 s each,
 //!   N robots (default 20), pushes up to 0.5 m/s about every 3 s: mean |v - v_cmd| (forward velocity in the
-//!   base's heading frame) and |w - w_cmd| over the last 8 s, and the share of robots that fell;
+//!   base's heading frame) and |w - w_cmd| over the last 8 s, the error of each robot's mean velocity over
+//!   them (the bias, once the stride's sway averages out), and the share of robots that fell;
 //! - standing still 10 s, no pushes: the base's horizontal drift;
 //! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
-//!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright;
+//!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; and the 0.15 m box approached at
+//!   0.4, 0.6, 0.8 and 1.0 m/s;
+//!
+//! Robot 0 of every test is nominal; the others' mass, centre of mass, inertia, friction and motor
+//! strength are drawn from configs/sim.toml [randomization] (per test, from its seed).
 //! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
 //!   without a foot on a tire, upright.
 //!
@@ -19,7 +24,7 @@ use crate::config::{ObstacleConfig, RobotConfig, SceneConfig, SimConfig};
 use crate::geom::{Pose, Quat, Vec3, tilt, yaw};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
-use crate::sim::{PhysicalParams, PushSchedule, SimWorld};
+use crate::sim::{PhysicalParams, PushSchedule, SimWorld, sample_params};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -28,6 +33,10 @@ use std::sync::Arc;
 pub const GRID_SPEEDS_MPS: [f32; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
 pub const GRID_YAW_RATES_RADPS: [f32; 3] = [-std::f32::consts::FRAC_PI_3, 0.0, std::f32::consts::FRAC_PI_3];
 pub const BOX_HEIGHTS_M: [f32; 4] = [0.10, 0.15, 0.20, 0.25];
+/// The 0.15 m box approached at these speeds too (a navigation policy brings the robot to a box at the pace
+/// of the person who leads it, not at the protocol's 0.8 m/s).
+pub const BOX_SPEEDS_MPS: [f32; 4] = [0.4, 0.6, 0.8, 1.0];
+const BOX_SPEED_HEIGHT_M: f32 = 0.15;
 const GRID_S: f32 = 10.0;
 const SETTLE_S: f32 = 2.0;
 
@@ -47,6 +56,10 @@ pub struct GridCell {
     pub yaw_rate_radps: f32,
     pub lin_vel_error_mps: f32,
     pub yaw_rate_error_radps: f32,
+    /// The error of each robot's mean velocity over the cell (what is left once the stride's sway
+    /// averages out), averaged over the robots.
+    pub lin_vel_bias_mps: f32,
+    pub yaw_rate_bias_radps: f32,
     pub fall_rate: f32,
 }
 
@@ -57,10 +70,15 @@ pub struct TrackerReport {
     pub robots: usize,
     pub lin_vel_error_mps: f32,
     pub yaw_rate_error_radps: f32,
+    /// Means over the grid of the cells' biases (the error of the mean velocity).
+    pub lin_vel_bias_mps: f32,
+    pub yaw_rate_bias_radps: f32,
     pub fall_rate: f32,
     pub stand_drift_m: f32,
-    /// Keyed by box height in m ("0.10", ...).
+    /// Keyed by box height in m ("0.10", ...), approached at 0.8 m/s.
     pub box_clear_rate: BTreeMap<String, f32>,
+    /// The 0.15 m box, keyed by approach speed in m/s ("0.4", ...).
+    pub box_clear_rate_by_speed: BTreeMap<String, f32>,
     pub tire_pass_rate: f32,
     pub grid: Vec<GridCell>,
 }
@@ -85,14 +103,17 @@ fn run_world<T: VelocityTracker + Clone>(
 ) -> SimWorld {
     let mut world = SimWorld::new(setup.sim, setup.robot, setup.model.clone(), scene);
     let nominal = PhysicalParams::nominal(setup.robot);
-    for _ in 0..setup.robots {
-        world.add_robot(start, nominal);
+    let mut rngs: Vec<Rng> = (0..setup.robots).map(|i| Rng::fork(seed, i as u64)).collect();
+    // Robot 0 is nominal; the others' mass, centre of mass, inertia, friction and motor strength are drawn
+    // from the simulator's randomisation ranges, so that N robots are N different robots.
+    for (i, r) in rngs.iter_mut().enumerate() {
+        let params = if i == 0 { nominal } else { sample_params(&setup.sim.randomization, &nominal, r) };
+        world.add_robot(start, params);
     }
     let mut trackers: Vec<T> = (0..setup.robots).map(|_| tracker.clone()).collect();
     for t in &mut trackers {
         t.reset();
     }
-    let mut rngs: Vec<Rng> = (0..setup.robots).map(|i| Rng::fork(seed, i as u64)).collect();
     let mut schedules: Vec<PushSchedule> =
         rngs.iter_mut().map(|r| PushSchedule::new(&setup.sim.randomization, 0.0, r)).collect();
     let periods = (seconds / (setup.sim.dt_s * DECIMATION as f32)).round() as usize;
@@ -151,6 +172,7 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         .map(|(c, &(v, w))| {
             let cmd = VelocityCommand { forward_mps: v, yaw_rate_radps: w, stand: false };
             let (mut ev, mut ew, mut samples) = (vec![0.0f64; n], vec![0.0f64; n], vec![0u32; n]);
+            let (mut sv, mut sw) = (vec![0.0f64; n], vec![0.0f64; n]);
             let mut fell = vec![false; n];
             run_world(
                 setup,
@@ -171,6 +193,8 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
                         let v_h = heading.inverse() * s.base_linvel_world;
                         ev[i] += f64::from((v_h.x - v).abs());
                         ew[i] += f64::from((s.base_angvel_world.z - w).abs());
+                        sv[i] += f64::from(v_h.x);
+                        sw[i] += f64::from(s.base_angvel_world.z);
                         samples[i] += 1;
                     }
                 },
@@ -181,11 +205,20 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
                     e.iter().zip(&samples).map(|(e, s)| if *s > 0 { e / f64::from(*s) } else { f64::from(cmd.abs()) });
                 (per.sum::<f64>() / n as f64) as f32
             };
+            // The error of each robot's mean velocity (a robot that fell early: the command itself).
+            let bias = |sum: &[f64], cmd: f32| {
+                let per = sum.iter().zip(&samples).map(|(x, s)| {
+                    if *s > 0 { (x / f64::from(*s) - f64::from(cmd)).abs() } else { f64::from(cmd.abs()) }
+                });
+                (per.sum::<f64>() / n as f64) as f32
+            };
             GridCell {
                 speed_mps: v,
                 yaw_rate_radps: w,
                 lin_vel_error_mps: mean(&ev, v),
                 yaw_rate_error_radps: mean(&ew, w),
+                lin_vel_bias_mps: bias(&sv, v),
+                yaw_rate_bias_radps: bias(&sw, w),
                 fall_rate: fell.iter().filter(|f| **f).count() as f32 / n as f32,
             }
         })
@@ -202,18 +235,20 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
 
     // Boxes across the path.
     let box_x = 1.5;
-    let box_clear_rate: BTreeMap<String, f32> = BOX_HEIGHTS_M
-        .par_iter()
-        .map(|&h| {
-            let scene = SceneConfig {
-                name: format!("box {h}"),
-                obstacles: vec![ObstacleConfig::Box { position_m: [box_x, 0.0], size_m: [0.3, 3.0, h], yaw_rad: 0.0 }],
-                ..SceneConfig::default()
-            };
-            let rate = pass_rate(setup, tracker, &scene, 0.8, 8.0, setup.seed + 200, box_x + 0.5, |_, _| false);
-            (format!("{h:.2}"), rate)
-        })
-        .collect();
+    let box_rate = |h: f32, speed: f32| {
+        let scene = SceneConfig {
+            name: format!("box {h}"),
+            obstacles: vec![ObstacleConfig::Box { position_m: [box_x, 0.0], size_m: [0.3, 3.0, h], yaw_rad: 0.0 }],
+            ..SceneConfig::default()
+        };
+        // 8 s, or long enough to get past the box at a slow speed.
+        let seconds = ((box_x + 2.0) / speed + 2.0).max(8.0);
+        pass_rate(setup, tracker, &scene, speed, seconds, setup.seed + 200, box_x + 0.5, |_, _| false)
+    };
+    let box_clear_rate: BTreeMap<String, f32> =
+        BOX_HEIGHTS_M.par_iter().map(|&h| (format!("{h:.2}"), box_rate(h, 0.8))).collect();
+    let box_clear_rate_by_speed: BTreeMap<String, f32> =
+        BOX_SPEEDS_MPS.par_iter().map(|&v| (v.to_string(), box_rate(BOX_SPEED_HEIGHT_M, v))).collect();
 
     // Between two tires of a row across the path, without a foot on a tire.
     let tires_x = 1.5;
@@ -238,9 +273,12 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         robots: n,
         lin_vel_error_mps: avg(|c| c.lin_vel_error_mps),
         yaw_rate_error_radps: avg(|c| c.yaw_rate_error_radps),
+        lin_vel_bias_mps: avg(|c| c.lin_vel_bias_mps),
+        yaw_rate_bias_radps: avg(|c| c.yaw_rate_bias_radps),
         fall_rate: avg(|c| c.fall_rate),
         stand_drift_m,
         box_clear_rate,
+        box_clear_rate_by_speed,
         tire_pass_rate,
         grid,
     }

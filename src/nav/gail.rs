@@ -1,8 +1,8 @@
-//! The GAIL baseline (paper V-B): a discriminator learns to tell the demonstrations' state-goal pairs
-//! from the policy's, and the policy is updated adversarially to make its pairs look like the
-//! demonstrations' (its goal is a deterministic output, so the update goes through the discriminator's
-//! gradient, the non-saturating GAN loss). States come from the demonstrations and, each round, from
-//! rolling the policy out in the reconstructed scenes.
+//! The GAIL baseline (paper V-B): a discriminator learns to tell the demonstrated goal from the policy's
+//! on the demonstrations' states, and the policy is updated adversarially to make its goals look
+//! demonstrated (its goal is a deterministic output, so the update goes through the discriminator's
+//! gradient, the non-saturating GAN loss), on the demonstrations' states and, from round 2, on the states
+//! it visits itself when rolled out in the reconstructed scenes. It never regresses onto a label.
 
 use super::data::{Dataset, loss};
 use super::policy::NavPolicy;
@@ -12,6 +12,11 @@ use crate::nn::{Adam, Mlp};
 use crate::rng::Rng;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
+
+/// The discriminator's input: a (standardised) state and a goal.
+fn pair(z: &Tensor, g: &Tensor) -> candle_core::Result<Tensor> {
+    Tensor::cat(&[z, g], 1)
+}
 
 /// log(1 + e^x), stable.
 fn softplus(x: &Tensor) -> candle_core::Result<Tensor> {
@@ -66,12 +71,13 @@ pub fn train_gail(
         train_loss: f32::NAN,
         val_loss: loss(&policy, &val)?,
         on_policy_val_loss: f32::NAN,
+        held_share: f32::NAN,
         wall_s: 0.0,
     }];
     for round in 0..cfg.dagger_iterations.max(1) {
         if round > 0 {
             // Its own states, as DAgger's rollouts without the expert (no labels used).
-            states.extend(on_policy(rs, &policy, 0.0, &train_eps, 0.0, true, cfg.seed ^ ((round as u64) << 32))?);
+            states.extend(on_policy(rs, &policy, 0.0, &train_eps, 0.0, true, cfg.seed ^ ((round as u64) << 32))?.data);
             states.cap(cfg.max_rows, &mut rng);
         }
         let steps = (states.len() / cfg.batch.max(1)).max(1) * cfg.epochs;
@@ -83,17 +89,25 @@ pub fn train_gail(
             let se = rows_tensor(&expert, &ie)?;
             let ge = labels_tensor(&expert, &ie)?;
             let sp = rows_tensor(&states, &ip)?;
-            // Discriminator: demonstrations 1, policy 0.
-            let gp = policy.forward(&sp)?.detach();
-            let le = disc.forward(&Tensor::cat(&[&se, &ge], 1)?)?;
-            let lp = disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)?;
+            // Discriminator: the demonstrated goal 1, the policy's goal 0, both on the demonstrations' states
+            // (standardised as the policy reads them). Judged on different states, it would tell the two apart
+            // by the state alone, which the goal cannot change, and its slope in the goal would be noise.
+            let ge_policy = policy.forward(&se)?.detach();
+            let ze = policy.standardize(&se)?;
+            let le = disc.forward(&pair(&ze, &ge)?)?;
+            let lp = disc.forward(&pair(&ze, &ge_policy)?)?;
             let ld = ((softplus(&(le * -1.0)?)?.mean_all()? + softplus(&lp)?.mean_all()?)? * 0.5)?;
             let grads = ld.backward()?;
             let gs: Vec<Option<Tensor>> = dv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             adam_d.apply(&dv, &gs, 1.0)?;
-            // Policy: make its pairs look like the demonstrations'.
-            let gp = policy.forward(&sp)?;
-            let lg = softplus(&(disc.forward(&Tensor::cat(&[&sp, &gp], 1)?)? * -1.0)?)?.mean_all()?;
+            // Policy: make its goals look demonstrated on the demonstrations' states and on its own, with its
+            // goals kept in the action space (within max_goal_m, as every demonstrated goal is): a
+            // deterministic generator otherwise follows the discriminator's slope out to goals metres away.
+            let s_all = Tensor::cat(&[&se, &sp], 0)?;
+            let gp = policy.forward(&s_all)?;
+            let lg = softplus(&(disc.forward(&pair(&policy.standardize(&s_all)?, &gp)?)? * -1.0)?)?.mean_all()?;
+            let beyond = (gp.sqr()?.sum_keepdim(1)?.sqrt()? - f64::from(cfg.max_goal_m))?.relu()?;
+            let lg = (lg + (beyond.sqr()?.mean_all()? * f64::from(cfg.gail_goal_bound_weight))?)?;
             let grads = lg.backward()?;
             let gs: Vec<Option<Tensor>> = pv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             let v = lg.to_scalar::<f32>()?;
@@ -107,6 +121,7 @@ pub fn train_gail(
             train_loss: gen_loss,
             val_loss: loss(&policy, &val)?,
             on_policy_val_loss: f32::NAN,
+            held_share: f32::NAN,
             wall_s: t0.elapsed().as_secs_f64(),
         };
         progress(&r);

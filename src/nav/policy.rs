@@ -203,12 +203,17 @@ impl NavPolicy {
         Ok(Some((t(&meta.input_mean)?, t(&meta.input_scale)?)))
     }
 
+    /// A batch of input rows as the network reads them: standardised, when the policy is.
+    pub fn standardize(&self, x: &Tensor) -> candle_core::Result<Tensor> {
+        match &self.norm {
+            Some((mean, scale)) => x.broadcast_sub(mean)?.broadcast_mul(scale),
+            None => Ok(x.clone()),
+        }
+    }
+
     /// The goals for a batch of input rows (standardised first, when the policy is).
     pub fn forward(&self, x: &Tensor) -> candle_core::Result<Tensor> {
-        match &self.norm {
-            Some((mean, scale)) => self.mlp.forward(&x.broadcast_sub(mean)?.broadcast_mul(scale)?),
-            None => self.mlp.forward(x),
-        }
+        self.mlp.forward(&self.standardize(x)?)
     }
 
     /// Goals (x, y) for `n` input rows.

@@ -314,6 +314,9 @@ pub struct RolloutOut {
     pub trajectories: Vec<Vec<Vec3>>,
     /// Per robot, whether it touched an obstacle that must not be touched (a tire).
     pub touched_tire: Vec<bool>,
+    /// Robot-steps in all, and those in which progressive goal cueing held the timeline.
+    pub steps: u64,
+    pub held_steps: u64,
 }
 
 struct Goals(Vec<Option<Vec3>>);
@@ -330,6 +333,9 @@ pub struct RolloutOptions {
     pub cue_probability: f32,
     /// Augment (keypoint noise, paraphrases, modality dropout, pushes, physical parameters): training.
     pub augment: bool,
+    /// Evaluation: every robot after the first gets its physics drawn from the simulator's randomisation
+    /// ranges (robot 0 stays nominal, so one robot gives the nominal figure).
+    pub vary_robots: bool,
     pub collect: bool,
     /// Steps to keep going once the timeline has ended (holding its last cue).
     pub extra_steps: usize,
@@ -343,10 +349,12 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     let mut rngs: Vec<Rng> = (0..n).map(|i| Rng::fork(opt.seed, i as u64)).collect();
     let mut world = SimWorld::new(&s.sim_cfg, &s.robot_cfg, s.model.clone(), &ep.terrain);
     let nominal = PhysicalParams::nominal(&s.robot_cfg);
-    for r in rngs.iter_mut() {
-        // Training: each robot's mass, centre of mass, inertia, friction and motor strength drawn from the
-        // simulator's randomisation ranges (configs/sim.toml [randomization]).
-        let params = if opt.augment { sample_params(&s.sim_cfg.randomization, &nominal, r) } else { nominal };
+    for (k, r) in rngs.iter_mut().enumerate() {
+        // Training (and the evaluation's robots after the first): each robot's mass, centre of mass, inertia,
+        // friction and motor strength drawn from the simulator's randomisation ranges (configs/sim.toml
+        // [randomization]).
+        let vary = opt.augment || (opt.vary_robots && k > 0);
+        let params = if vary { sample_params(&s.sim_cfg.randomization, &nominal, r) } else { nominal };
         let i = world.add_robot(ep.start, params);
         world.reset_robot_with_joints(i, ep.start, ep.start_joints.as_ref());
     }
@@ -368,6 +376,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         data: Dataset::new(rs.layout.input_dim()),
         trajectories: vec![Vec::new(); n],
         touched_tire: vec![false; n],
+        steps: 0,
+        held_steps: 0,
     };
     let has_tires = ep.obstacles.iter().any(|(o, _)| matches!(o, ObstacleConfig::Tire { .. }));
     let zeros = vec![0.0f32; rs.layout.text_dim];
@@ -461,6 +471,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
             }
         }
         lp.nav_step(&mut Goals(goals));
+        out.steps += n as u64;
         for i in 0..n {
             let pos = lp.world.state(i).world_from_base.translation;
             if cueing[i].advance(&ep.timeline, pos, &mut rngs[i]) && done_at[i].is_none() {
@@ -471,6 +482,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
             break;
         }
     }
+    out.held_steps = cueing.iter().map(|c| c.held_steps).sum();
     Ok(out)
 }
 

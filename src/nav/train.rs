@@ -5,7 +5,7 @@
 use super::cueing::{Timeline, expert_goal};
 use super::data::{Dataset, fit, loss};
 use super::policy::{NavPolicy, input_row};
-use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
+use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutOut, RolloutSetup, TerrainScaling, rollout};
 use crate::geom::{Pose, Quat, Vec3};
 use crate::nn::Adam;
 use crate::rng::Rng;
@@ -113,7 +113,21 @@ pub struct Round {
     /// On the states the policy visits itself in the held-out episodes, against the local expert, m^2.
     #[serde(deserialize_with = "nan_if_null")]
     pub on_policy_val_loss: f32,
+    /// The share of the round's rollout steps in which progressive goal cueing held the timeline (LURE;
+    /// the paper: the waiting fades out as the policy improves). NaN without cueing or rollouts.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub held_share: f32,
     pub wall_s: f64,
+}
+
+fn nan() -> f32 {
+    f32::NAN
+}
+
+/// What rolling a policy out gave: the labelled states, and the share of steps cueing held.
+pub(super) struct OnPolicy {
+    pub data: Dataset,
+    pub held_share: f32,
 }
 
 /// The policy rolled out (with `cue` cueing, no augmentation) over `episodes`, every visited state
@@ -126,9 +140,9 @@ pub(super) fn on_policy(
     cue: f32,
     augment: bool,
     seed: u64,
-) -> anyhow::Result<Dataset> {
+) -> anyhow::Result<OnPolicy> {
     let cfg = rs.cfg;
-    let sets: Vec<anyhow::Result<Dataset>> = episodes
+    let sets: Vec<anyhow::Result<RolloutOut>> = episodes
         .par_iter()
         .enumerate()
         .map(|(k, &&(scene, e, ref name))| {
@@ -147,19 +161,25 @@ pub(super) fn on_policy(
                 robots: if augment { cfg.robots_per_episode } else { 1 },
                 cue_probability: cue,
                 augment,
+                vary_robots: false,
                 collect: true,
                 extra_steps: 0,
                 seed,
             };
             let driver = if beta > 0.0 { Driver::Mixed { policy, beta } } else { Driver::Policy(policy) };
-            Ok(rollout(rs, &ep, driver, &opt)?.data)
+            rollout(rs, &ep, driver, &opt)
         })
         .collect();
-    let mut out = Dataset::new(rs.layout.input_dim());
+    let mut data = Dataset::new(rs.layout.input_dim());
+    let (mut steps, mut held) = (0u64, 0u64);
     for s in sets {
-        out.extend(s?);
+        let s = s?;
+        data.extend(s.data);
+        steps += s.steps;
+        held += s.held_steps;
     }
-    Ok(out)
+    let held_share = if cue > 0.0 && steps > 0 { held as f32 / steps as f32 } else { f32::NAN };
+    Ok(OnPolicy { data, held_share })
 }
 
 /// An episode to train or evaluate on: its scene, itself and its name.
@@ -295,7 +315,7 @@ pub fn train(
         if val_eps.is_empty() {
             return Ok(f32::NAN);
         }
-        loss(p, &on_policy(rs, p, 0.0, &val_eps, cue, false, cfg.seed ^ 0xfeed)?)
+        loss(p, &on_policy(rs, p, 0.0, &val_eps, cue, false, cfg.seed ^ 0xfeed)?.data)
     };
     let (mut policy, mut adam, mut data, mut rounds) = match checkpoint {
         Some(c) if c.resume => load_checkpoint(&c, rs, method)?,
@@ -311,6 +331,7 @@ pub fn train(
                 train_loss: f32::NAN,
                 val_loss: loss(&policy, &val)?,
                 on_policy_val_loss: on_policy_val(&policy)?,
+                held_share: f32::NAN,
                 wall_s: 0.0,
             };
             (policy, Adam::new(cfg.learning_rate), demos.clone(), vec![r0])
@@ -322,12 +343,15 @@ pub fn train(
     let n_rounds = cfg.dagger_iterations.max(1);
     for round in done..n_rounds {
         let mut rng = Rng::fork(cfg.seed, 31 + round as u64);
+        let mut held_share = f32::NAN;
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
             let seed = cfg.seed ^ ((round as u64) << 32);
             // DAgger's mixture: the expert drives with probability beta = beta0^round.
             let beta = cfg.dagger_beta.powi(round as i32);
-            data.extend(on_policy(rs, &policy, beta, &train_eps, cue, true, seed)?);
+            let got = on_policy(rs, &policy, beta, &train_eps, cue, true, seed)?;
+            held_share = got.held_share;
+            data.extend(got.data);
             data.cap(cfg.max_rows, &mut rng);
         }
         let train_loss = fit(&policy, &mut adam, &data, cfg.epochs, cfg.batch, &mut rng)?;
@@ -337,6 +361,7 @@ pub fn train(
             train_loss,
             val_loss: loss(&policy, &val)?,
             on_policy_val_loss: on_policy_val(&policy)?,
+            held_share,
             wall_s: wall_before + t0.elapsed().as_secs_f64(),
         };
         progress(&r);

@@ -111,7 +111,18 @@ fn eval_tracker_json_has_the_contract_keys() {
     for h in ["0.10", "0.15", "0.20", "0.25"] {
         assert!(v["box_clear_rate"].get(h).is_some(), "box {h}: {v}");
     }
-    assert_eq!(v["grid"].as_array().unwrap().len(), 15);
+    for speed in ["0.4", "0.6", "0.8", "1"] {
+        assert!(v["box_clear_rate_by_speed"][speed].is_number(), "box at {speed} m/s: {v}");
+    }
+    // The 0.15 m box at 0.8 m/s is the same test under both keys.
+    assert_eq!(v["box_clear_rate_by_speed"]["0.8"], v["box_clear_rate"]["0.15"]);
+    let grid = v["grid"].as_array().unwrap();
+    assert_eq!(grid.len(), 15);
+    // The error of the mean velocity cannot exceed the mean error.
+    for c in grid {
+        let (e, b) = (c["yaw_rate_error_radps"].as_f64().unwrap(), c["yaw_rate_bias_radps"].as_f64().unwrap());
+        assert!(b <= e + 1e-6, "{c}");
+    }
 }
 
 /// A policy written by `lure train tracker` loads in `lure eval tracker --policy`, and resumes.
