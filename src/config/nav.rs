@@ -30,6 +30,8 @@ pub struct NavConfig {
     /// GAIL: weight of the squared distance by which a goal exceeds `max_goal_m` in the generator's loss
     /// (nats / m^2), keeping its goals in the action space. Default 10.
     pub gail_goal_bound_weight: f32,
+    /// GAIL: features of the projection discriminator's state-goal product. Default 32.
+    pub gail_disc_features: usize,
     /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
     pub reach_m: f32,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
@@ -94,6 +96,7 @@ impl Default for NavConfig {
             min_input_std: 0.05,
             max_goal_m: 1.5,
             gail_goal_bound_weight: 10.0,
+            gail_disc_features: 32,
             reach_m: 0.3,
             cue_probability: 0.5,
             gesture_noise_m: 0.01,

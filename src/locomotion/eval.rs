@@ -199,19 +199,18 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
                     }
                 },
             );
-            // A robot that fell before the settling time tracked nothing: its error is the command itself.
-            let mean = |e: &[f64], cmd: f32| {
-                let per =
-                    e.iter().zip(&samples).map(|(e, s)| if *s > 0 { e / f64::from(*s) } else { f64::from(cmd.abs()) });
+            // Over the robots, `f` of each one's per-sample mean of `sums`; a robot that fell before the
+            // settling time tracked nothing: its error is the command itself.
+            let over_robots = |sums: &[f64], cmd: f32, f: fn(f64, f32) -> f64| {
+                let per = sums
+                    .iter()
+                    .zip(&samples)
+                    .map(|(x, s)| if *s > 0 { f(x / f64::from(*s), cmd) } else { f64::from(cmd.abs()) });
                 (per.sum::<f64>() / n as f64) as f32
             };
-            // The error of each robot's mean velocity (a robot that fell early: the command itself).
-            let bias = |sum: &[f64], cmd: f32| {
-                let per = sum.iter().zip(&samples).map(|(x, s)| {
-                    if *s > 0 { (x / f64::from(*s) - f64::from(cmd)).abs() } else { f64::from(cmd.abs()) }
-                });
-                (per.sum::<f64>() / n as f64) as f32
-            };
+            let mean = |e: &[f64], cmd: f32| over_robots(e, cmd, |e, _| e);
+            // The error of each robot's mean velocity.
+            let bias = |sum: &[f64], cmd: f32| over_robots(sum, cmd, |m, c| (m - f64::from(c)).abs());
             GridCell {
                 speed_mps: v,
                 yaw_rate_radps: w,

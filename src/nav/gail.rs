@@ -13,9 +13,33 @@ use crate::rng::Rng;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 
-/// The discriminator's input: a (standardised) state and a goal.
-fn pair(z: &Tensor, g: &Tensor) -> candle_core::Result<Tensor> {
-    Tensor::cat(&[z, g], 1)
+/// The discriminator, a projection discriminator: D(s, g) = psi(s) + phi(s) . u(g), so that what it makes
+/// of a goal depends on the state (an MLP over the concatenation of hundreds of state inputs and two goal
+/// numbers learns the goals' marginal and little of their dependence on the state).
+struct Discriminator {
+    /// s -> [phi(s) (features), psi(s)].
+    state: Mlp,
+    /// g -> u(g) (features).
+    goal: Mlp,
+    features: usize,
+}
+
+impl Discriminator {
+    fn new(d: usize, hidden: &[usize], features: usize, vb: VarBuilder) -> candle_core::Result<Self> {
+        let features = features.max(1);
+        Ok(Self {
+            state: Mlp::new(d, hidden, features + 1, vb.pp("state"))?,
+            goal: Mlp::new(2, &[features], features, vb.pp("goal"))?,
+            features,
+        })
+    }
+
+    /// Logits (n, 1) for standardised states `z` (n, d) and goals `g` (n, 2).
+    fn forward(&self, z: &Tensor, g: &Tensor) -> candle_core::Result<Tensor> {
+        let h = self.state.forward(z)?;
+        let (phi, psi) = (h.narrow(1, 0, self.features)?, h.narrow(1, self.features, 1)?);
+        (phi * self.goal.forward(g)?)?.sum_keepdim(1)? + psi
+    }
 }
 
 /// log(1 + e^x), stable.
@@ -51,7 +75,8 @@ pub fn train_gail(
     let mut policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, "gail", cfg.seed)?;
     let disc_map = VarMap::new();
     let vb = VarBuilder::from_varmap(&disc_map, DType::F32, &Device::Cpu);
-    let disc = Mlp::new(d + 2, &cfg.hidden, 1, vb.pp("disc")).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let disc = Discriminator::new(d, &cfg.hidden, cfg.gail_disc_features, vb.pp("disc"))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     crate::nn::seeded_init(&disc_map, cfg.seed ^ 0xd15c).map_err(|e| anyhow::anyhow!("{e}"))?;
     let (pv, dv) = (crate::nn::sorted_vars(&policy.varmap)?, crate::nn::sorted_vars(&disc_map)?);
     let (mut adam_p, mut adam_d) = (Adam::new(cfg.learning_rate), Adam::new(cfg.learning_rate));
@@ -94,8 +119,8 @@ pub fn train_gail(
             // by the state alone, which the goal cannot change, and its slope in the goal would be noise.
             let ge_policy = policy.forward(&se)?.detach();
             let ze = policy.standardize(&se)?;
-            let le = disc.forward(&pair(&ze, &ge)?)?;
-            let lp = disc.forward(&pair(&ze, &ge_policy)?)?;
+            let le = disc.forward(&ze, &ge)?;
+            let lp = disc.forward(&ze, &ge_policy)?;
             let ld = ((softplus(&(le * -1.0)?)?.mean_all()? + softplus(&lp)?.mean_all()?)? * 0.5)?;
             let grads = ld.backward()?;
             let gs: Vec<Option<Tensor>> = dv.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
@@ -105,7 +130,7 @@ pub fn train_gail(
             // deterministic generator otherwise follows the discriminator's slope out to goals metres away.
             let s_all = Tensor::cat(&[&se, &sp], 0)?;
             let gp = policy.forward(&s_all)?;
-            let lg = softplus(&(disc.forward(&pair(&policy.standardize(&s_all)?, &gp)?)? * -1.0)?)?.mean_all()?;
+            let lg = softplus(&(disc.forward(&policy.standardize(&s_all)?, &gp)? * -1.0)?)?.mean_all()?;
             let beyond = (gp.sqr()?.sum_keepdim(1)?.sqrt()? - f64::from(cfg.max_goal_m))?.relu()?;
             let lg = (lg + (beyond.sqr()?.mean_all()? * f64::from(cfg.gail_goal_bound_weight))?)?;
             let grads = lg.backward()?;

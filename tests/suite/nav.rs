@@ -53,16 +53,17 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     ok(&lure(&args));
     let v = val_losses(&bc_p, "val_loss");
     assert!(v[3] < v[1] && v[1] < v[0], "BC validation loss {v:?} must fall");
-    // GAIL records its rounds, and its adversarial update keeps the goals in the action space (within
-    // max_goal_m = 1.5 m, as every demonstrated goal is): without that bound its goals ran off to ~20 m
-    // (480 m^2) on these sessions.
+    // GAIL never regresses onto a label: its discriminator's verdict alone must bring its goals toward the
+    // held-out demonstrations' (5 rounds here: 0.18 -> 0.05 m^2), and keep them within reach (max_goal_m; an
+    // unbounded generator ran off to ~20 m, 480 m^2, on these sessions).
     let gail_p = dir.path().join("gail.safetensors");
     let mut args = vec!["train", "nav", "--method", "gail", "--data", &data, "--out", gail_p.to_str().unwrap()];
-    args.extend(small);
+    args.extend(["--nset", "dagger_iterations=5", "--nset", "epochs=30", "--nset", "hidden=[64]"]);
     ok(&lure(&args));
     let v = val_losses(&gail_p, "val_loss");
-    assert_eq!(v.len(), 4, "untrained + 3 rounds: {v:?}");
+    assert_eq!(v.len(), 6, "untrained + 5 rounds: {v:?}");
     assert!(v.iter().all(|l| *l < 9.0), "GAIL's goals must stay within reach: validation loss {v:?} m^2");
+    assert!(v[5] < 0.6 * v[0], "GAIL validation loss {v:?} must fall well below the untrained policy's");
 
     let report = dir.path().join("report");
     let o = lure(&[
