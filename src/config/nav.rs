@@ -32,7 +32,9 @@ pub struct NavConfig {
     pub gail_goal_bound_weight: f32,
     /// GAIL: features of the projection discriminator's state-goal product. Default 32.
     pub gail_disc_features: usize,
-    /// Progressive goal cueing: a goal is reached within this distance, m. Default 0.3.
+    /// Progressive goal cueing: a cue's progress is made within this distance of where the demonstration's
+    /// robot was, m. Default 0.6 (0.3 held the robot to the demonstration's pace: LURE 0.485 -> 0.575
+    /// success on the default data, held out 0.419 -> 0.569).
     pub reach_m: f32,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
     pub cue_probability: f32,
@@ -97,7 +99,7 @@ impl Default for NavConfig {
             max_goal_m: 1.5,
             gail_goal_bound_weight: 10.0,
             gail_disc_features: 32,
-            reach_m: 0.3,
+            reach_m: 0.6,
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
