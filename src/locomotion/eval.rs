@@ -8,11 +8,11 @@
 //! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
 //!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; and the 0.15 m box approached at
 //!   0.4, 0.6, 0.8 and 1.0 m/s;
+//! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
+//!   without a foot on a tire, upright.
 //!
 //! Robot 0 of every test is nominal; the others' mass, centre of mass, inertia, friction and motor
 //! strength are drawn from configs/sim.toml [randomization] (per test, from its seed).
-//! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
-//!   without a foot on a tire, upright.
 //!
 //! A robot has fallen when its trunk tilts more than 60 deg or its base drops below 0.12 m; its tracking errors
 //! count until then (a robot that fell before the 2 s settling time counts the command as its error).
@@ -36,7 +36,7 @@ pub const BOX_HEIGHTS_M: [f32; 4] = [0.10, 0.15, 0.20, 0.25];
 /// The 0.15 m box approached at these speeds too (a navigation policy brings the robot to a box at the pace
 /// of the person who leads it, not at the protocol's 0.8 m/s).
 pub const BOX_SPEEDS_MPS: [f32; 4] = [0.4, 0.6, 0.8, 1.0];
-const BOX_SPEED_HEIGHT_M: f32 = 0.15;
+pub const BOX_SPEED_HEIGHT_M: f32 = 0.15;
 const GRID_S: f32 = 10.0;
 const SETTLE_S: f32 = 2.0;
 

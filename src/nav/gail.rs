@@ -117,8 +117,8 @@ pub fn train_gail(
             // Discriminator: the demonstrated goal 1, the policy's goal 0, both on the demonstrations' states
             // (standardised as the policy reads them). Judged on different states, it would tell the two apart
             // by the state alone, which the goal cannot change, and its slope in the goal would be noise.
-            let ge_policy = policy.forward(&se)?.detach();
             let ze = policy.standardize(&se)?;
+            let ge_policy = policy.mlp.forward(&ze)?.detach();
             let le = disc.forward(&ze, &ge)?;
             let lp = disc.forward(&ze, &ge_policy)?;
             let ld = ((softplus(&(le * -1.0)?)?.mean_all()? + softplus(&lp)?.mean_all()?)? * 0.5)?;
@@ -128,9 +128,9 @@ pub fn train_gail(
             // Policy: make its goals look demonstrated on the demonstrations' states and on its own, with its
             // goals kept in the action space (within max_goal_m, as every demonstrated goal is): a
             // deterministic generator otherwise follows the discriminator's slope out to goals metres away.
-            let s_all = Tensor::cat(&[&se, &sp], 0)?;
-            let gp = policy.forward(&s_all)?;
-            let lg = softplus(&(disc.forward(&policy.standardize(&s_all)?, &gp)? * -1.0)?)?.mean_all()?;
+            let z_all = Tensor::cat(&[&ze, &policy.standardize(&sp)?], 0)?;
+            let gp = policy.mlp.forward(&z_all)?;
+            let lg = softplus(&(disc.forward(&z_all, &gp)? * -1.0)?)?.mean_all()?;
             let beyond = (gp.sqr()?.sum_keepdim(1)?.sqrt()? - f64::from(cfg.max_goal_m))?.relu()?;
             let lg = (lg + (beyond.sqr()?.mean_all()? * f64::from(cfg.gail_goal_bound_weight))?)?;
             let grads = lg.backward()?;
