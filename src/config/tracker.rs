@@ -27,6 +27,10 @@ pub struct TrackerTrainConfig {
     /// What the policy's actions are added to: `trot` (the model-based trot controller's targets) or
     /// `none` (the standing pose). Default none (legged_gym's); `trot` is not yet shown to learn faster.
     pub gait_prior: GaitPrior,
+    /// With the trot prior: a swinging foot clears the highest terrain the heightmap shows along its path
+    /// by this much, m (0: the prior swings 0.1 m high whatever lies ahead). Default 0 (so a record
+    /// written before the option loads as it was trained).
+    pub prior_terrain_margin_m: f32,
     /// Joint target = prior + action_scale * action, rad. Default 0.25.
     pub action_scale: f32,
     /// Hidden layers of actor and critic. Default [256, 128].
@@ -141,6 +145,7 @@ impl Default for TrackerTrainConfig {
             command_resample_s: 10.0,
             stand_probability: 0.1,
             gait_prior: GaitPrior::None,
+            prior_terrain_margin_m: 0.0,
             action_scale: 0.25,
             hidden: vec![256, 128],
             init_std: 1.0,
@@ -213,6 +218,9 @@ impl ConfigFile for TrackerTrainConfig {
         }
         if !(c.episode_s > 0.0) || !(c.speed_mps[0] >= 0.0 && c.speed_mps[1] >= c.speed_mps[0]) {
             return bad("curriculum.episode_s", "expected a positive episode length and a speed range lo <= hi");
+        }
+        if !(0.0..0.5).contains(&self.prior_terrain_margin_m) {
+            return bad("prior_terrain_margin_m", "expected a margin in [0, 0.5) m");
         }
         if !(self.ppo.learning_rate > 0.0) {
             return bad("ppo.learning_rate", "expected a positive number");

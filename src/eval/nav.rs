@@ -94,20 +94,13 @@ pub fn evaluate(
                 None => Driver::Expert,
             };
             let out = rollout(rs, &ep, driver, &opt)?;
-            // Stop: where the robot was meant to halt is the last target goal (the rod lowered where the
-            // robot was when the person said stop).
-            let stop_ref = ep.timeline.cues.last().map(|c| vec![c.goal]).unwrap_or_default();
-            let reference = if ep.scenario == "stop" { &stop_ref } else { &ep.reference };
+            let reference = ep.success_reference();
             let per_robot = out
                 .trajectories
                 .iter()
-                .zip(&out.touched_tire)
+                .zip(&out.touched_obstacle)
                 .map(|(traj, touched)| {
-                    let mut verdict = success(&ep.scenario, &ep.obstacles, reference, traj);
-                    if ep.scenario == "zigzag" && *touched {
-                        verdict.success = false;
-                        verdict.detail.push_str(", stepped on a tire");
-                    }
+                    let verdict = success(&ep.scenario, &ep.obstacles, &reference, traj, *touched);
                     let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
                     let (mut d, mut d2) = (0.0f64, 0.0f64);
                     for (f, p) in traj.iter().take(n).enumerate() {

@@ -6,7 +6,7 @@
 //!   box, on the same side), never over it;
 //! - jump-over: within 0.2 m of the three points at -0.5, 0 and +0.5 m along the box's forward direction;
 //! - zigzag: within 0.2 m of every midpoint between consecutive tires (taken in the order the reference
-//!   visits them), the base never over a tire;
+//!   visits them), the base never over a tire and no foot on one;
 //! - stop: the robot moves less than 0.5 m after the reference's stop time (the reference's last point).
 
 use crate::config::ObstacleConfig;
@@ -65,8 +65,15 @@ fn crossing(traj: &[Vec3], center: [f32; 2], yaw: f32) -> Option<(f32, f32)> {
     })
 }
 
-/// Judges `traj` in `scenario` against `reference`. `obstacles` carry their distractor flag.
-pub fn success(scenario: &str, obstacles: &[(ObstacleConfig, bool)], reference: &[Vec3], traj: &[Vec3]) -> Outcome {
+/// Judges `traj` in `scenario` against `reference`. `obstacles` carry their distractor flag;
+/// `stepped_on_obstacle`: a foot of the robot touched one during the run.
+pub fn success(
+    scenario: &str,
+    obstacles: &[(ObstacleConfig, bool)],
+    reference: &[Vec3],
+    traj: &[Vec3],
+    stepped_on_obstacle: bool,
+) -> Outcome {
     let out = |success: bool, detail: String| Outcome { success, detail };
     let (Some(last), Some(ref_last)) = (traj.last(), reference.last()) else {
         return out(false, "empty trajectory".into());
@@ -139,12 +146,13 @@ pub fn success(scenario: &str, obstacles: &[(ObstacleConfig, bool)], reference: 
                 .map(|w| closest(traj, Vec3::new(0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1), 0.0)))
                 .collect();
             let over_tire = traj.iter().any(|p| tires.iter().any(|t| (p.x - t.0).hypot(p.y - t.1) < t.2));
-            let ok = dists.iter().all(|d| *d <= 0.2) && !over_tire;
+            let ok = dists.iter().all(|d| *d <= 0.2) && !over_tire && !stepped_on_obstacle;
             out(
                 ok,
                 format!(
-                    "distances to the midpoints {dists:.2?} (<= 0.2 m){}",
-                    if over_tire { ", base over a tire" } else { "" }
+                    "distances to the midpoints {dists:.2?} (<= 0.2 m){}{}",
+                    if over_tire { ", base over a tire" } else { "" },
+                    if stepped_on_obstacle { ", stepped on a tire" } else { "" }
                 ),
             )
         }
@@ -172,8 +180,15 @@ mod tests {
     #[test]
     fn final_position_within_one_metre() {
         let reference = line([0.0, 0.0], [3.0, 0.0], 10);
-        assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10)).success);
-        assert!(!success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10)).success);
+        assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10), false).success);
+        assert!(!success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false).success);
+    }
+
+    #[test]
+    fn stop_halts_within_half_a_metre() {
+        let stop_point = vec![Vec3::new(2.0, 0.0, 0.3)];
+        assert!(success("stop", &[], &stop_point, &line([0.0, 0.0], [2.4, 0.0], 10), false).success);
+        assert!(!success("stop", &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).success);
     }
 
     #[test]
@@ -181,19 +196,19 @@ mod tests {
         let left = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
         let right = [line([0.0, 0.0], [2.0, -0.9], 10), line([2.0, -0.9], [4.0, 0.0], 10)].concat();
         let over = line([0.0, 0.0], [4.0, 0.0], 20);
-        assert!(success("come-around", &boxed(), &left, &left).success);
-        assert!(!success("come-around", &boxed(), &left, &right).success);
-        assert!(!success("come-around", &boxed(), &left, &over).success);
+        assert!(success("come-around", &boxed(), &left, &left, false).success);
+        assert!(!success("come-around", &boxed(), &left, &right, false).success);
+        assert!(!success("come-around", &boxed(), &left, &over, false).success);
     }
 
     #[test]
     fn jump_over_passes_three_points() {
         let over = line([0.0, 0.1], [4.0, 0.1], 40);
         let around = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
-        assert!(success("jump-over", &boxed(), &over, &over).success);
-        assert!(!success("jump-over", &boxed(), &over, &around).success);
+        assert!(success("jump-over", &boxed(), &over, &over, false).success);
+        assert!(!success("jump-over", &boxed(), &over, &around, false).success);
         // Stopping in front of the box misses the far points.
-        assert!(!success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10)).success);
+        assert!(!success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false).success);
     }
 
     #[test]
@@ -210,10 +225,12 @@ mod tests {
             line([4.1, 0.0], [4.8, -0.6], 10),
         ]
         .concat();
-        assert!(success("zigzag", &tires, &weave, &weave).success);
+        assert!(success("zigzag", &tires, &weave, &weave, false).success);
         // Straight along the row: through the midpoints, but over the tires.
-        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50)).success);
+        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).success);
+        // Through the midpoints, but a foot on a tire.
+        assert!(!success("zigzag", &tires, &weave, &weave, true).success);
         // Beside the row: misses the midpoints.
-        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50)).success);
+        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), false).success);
     }
 }

@@ -302,6 +302,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let mut reference: Vec<Vec3> = plan.path.clone();
     let mut stop_point = None;
     let mut arrived = false;
+    let mut stepped_on_obstacle = false;
     let stop_after = rng.uniform(2.5, 4.0); // stop scenario: how long the robot walks before "stop"
     let mut t = 0.0f32;
     let mut pending_speech: Option<(f32, &'static str)> = None;
@@ -408,6 +409,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         let state = lp.world.state(0);
         w.robot_state(t_ns, &RobotStateMsg::from(&state))?;
         trajectory.push(state.world_from_base.translation);
+        stepped_on_obstacle |= lp.world.touches_obstacle(0);
         if t >= stop_end + 0.8 {
             break;
         }
@@ -421,7 +423,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         "stop" => (vec![stop_point.unwrap_or(plan.robot_start.translation)], trajectory.clone()),
         _ => (reference, trajectory.clone()),
     };
-    let mut outcome = success(s.scenario, &obstacles, &reference, &traj);
+    let mut outcome = success(s.scenario, &obstacles, &reference, &traj, stepped_on_obstacle);
     if !arrived {
         outcome.success = false;
         outcome.detail = format!("the robot never reached the end of the path; {}", outcome.detail);

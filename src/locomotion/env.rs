@@ -5,8 +5,8 @@ use super::obs::{obs_dim, observe};
 use super::planner::VelocityCommand;
 use super::rollout::DECIMATION;
 use super::tracker::{Sensed, VelocityTracker};
-use super::trot::{TrotController, TrotParams};
-use crate::config::{GaitPrior, RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
+use super::trot::TrotController;
+use crate::config::{RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
 use crate::geom::{Pose, Quat, Vec3, tilt};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
@@ -166,10 +166,7 @@ impl TrackerEnv {
                 air_time_s: [0.0; NUM_FEET],
                 pushes,
                 episode_return: 0.0,
-                prior: match cfg.gait_prior {
-                    GaitPrior::None => None,
-                    GaitPrior::Trot => Some(TrotController::new(&model, TrotParams::for_sim(sim))),
-                },
+                prior: TrotController::prior_for(cfg, sim, &model),
                 prior_targets: *w.world.robots[slot].default_joint_pos(),
             });
         }

@@ -36,7 +36,9 @@ pub const BOX_HEIGHTS_M: [f32; 4] = [0.10, 0.15, 0.20, 0.25];
 /// The 0.15 m box approached at these speeds too (a navigation policy brings the robot to a box at the pace
 /// of the person who leads it, not at the protocol's 0.8 m/s).
 pub const BOX_SPEEDS_MPS: [f32; 4] = [0.4, 0.6, 0.8, 1.0];
-pub const BOX_SPEED_HEIGHT_M: f32 = 0.15;
+pub const BOX_SPEED_HEIGHT_M: f32 = BOX_HEIGHTS_M[1];
+/// The protocol's approach speed for every box height, m/s.
+pub const BOX_APPROACH_MPS: f32 = 0.8;
 const GRID_S: f32 = 10.0;
 const SETTLE_S: f32 = 2.0;
 
@@ -245,9 +247,19 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         pass_rate(setup, tracker, &scene, speed, seconds, setup.seed + 200, box_x + 0.5, |_, _| false)
     };
     let box_clear_rate: BTreeMap<String, f32> =
-        BOX_HEIGHTS_M.par_iter().map(|&h| (format!("{h:.2}"), box_rate(h, 0.8))).collect();
-    let box_clear_rate_by_speed: BTreeMap<String, f32> =
-        BOX_SPEEDS_MPS.par_iter().map(|&v| (v.to_string(), box_rate(BOX_SPEED_HEIGHT_M, v))).collect();
+        BOX_HEIGHTS_M.par_iter().map(|&h| (format!("{h:.2}"), box_rate(h, BOX_APPROACH_MPS))).collect();
+    // The protocol's own speed was run above.
+    let at_approach = box_clear_rate.get(&format!("{BOX_SPEED_HEIGHT_M:.2}")).copied();
+    let box_clear_rate_by_speed: BTreeMap<String, f32> = BOX_SPEEDS_MPS
+        .par_iter()
+        .map(|&v| {
+            let rate = match at_approach {
+                Some(r) if v == BOX_APPROACH_MPS => r,
+                _ => box_rate(BOX_SPEED_HEIGHT_M, v),
+            };
+            (v.to_string(), rate)
+        })
+        .collect();
 
     // Between two tires of a row across the path, without a foot on a tire.
     let tires_x = 1.5;

@@ -5,7 +5,7 @@
 use super::obs::{obs_dim, observe};
 use super::tracker::{TrackerInput, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
-use crate::config::{GaitPrior, SimConfig, TrackerTrainConfig};
+use crate::config::{SimConfig, TrackerTrainConfig};
 use crate::nn::ActorCritic;
 use crate::robot::RobotModel;
 use crate::sim::NUM_JOINTS;
@@ -60,10 +60,7 @@ impl PolicyTracker {
                 e.to_string().lines().next().unwrap_or("").trim()
             )
         })?;
-        let prior = match cfg.gait_prior {
-            GaitPrior::None => None,
-            GaitPrior::Trot => Some(TrotController::new(model, TrotParams::for_sim(sim))),
-        };
+        let prior = TrotController::prior_for(&cfg, sim, model);
         Ok(Self {
             net: Arc::new(net),
             cfg,

@@ -28,6 +28,13 @@ pub struct TrotParams {
     pub velocity_integral_per_s: f32,
     /// Control period, s.
     pub dt_s: f32,
+    /// A swinging foot clears the highest terrain the heightmap shows along its path by this much, m
+    /// (0: a fixed `clearance_m` over flat ground, blind to obstacles).
+    pub terrain_margin_m: f32,
+    /// The heightmap's grid (the simulator's `heightmap`): nearest and farthest sample along x, rightmost
+    /// and leftmost along y, m, in the base's heading frame.
+    pub scan_x_range_m: [f32; 2],
+    pub scan_y_range_m: [f32; 2],
 }
 
 impl Default for TrotParams {
@@ -40,14 +47,23 @@ impl Default for TrotParams {
             attitude_gain: 1.0,
             velocity_integral_per_s: 1.5,
             dt_s: 0.02,
+            terrain_margin_m: 0.05,
+            scan_x_range_m: [-0.45, 1.2],
+            scan_y_range_m: [-0.75, 0.75],
         }
     }
 }
 
 impl TrotParams {
-    /// The defaults, at the control period of `sim` (its dt times the control decimation).
+    /// The defaults, at the control period of `sim` (its dt times the control decimation) and with its
+    /// heightmap grid.
     pub fn for_sim(sim: &crate::config::SimConfig) -> Self {
-        Self { dt_s: sim.dt_s * super::rollout::DECIMATION as f32, ..Self::default() }
+        Self {
+            dt_s: sim.dt_s * super::rollout::DECIMATION as f32,
+            scan_x_range_m: sim.heightmap.x_range_m,
+            scan_y_range_m: sim.heightmap.y_range_m,
+            ..Self::default()
+        }
     }
 }
 
@@ -107,6 +123,21 @@ impl TrotController {
         c
     }
 
+    /// The learned tracker's gait prior as its training config `cfg` says (None: actions add to standing).
+    pub fn prior_for(
+        cfg: &crate::config::TrackerTrainConfig,
+        sim: &crate::config::SimConfig,
+        model: &RobotModel,
+    ) -> Option<Self> {
+        match cfg.gait_prior {
+            crate::config::GaitPrior::None => None,
+            crate::config::GaitPrior::Trot => Some(Self::new(
+                model,
+                TrotParams { terrain_margin_m: cfg.prior_terrain_margin_m, ..TrotParams::for_sim(sim) },
+            )),
+        }
+    }
+
     /// Joint angles (hip, thigh, calf) putting the foot at `foot` relative to the hip joint, base axes.
     fn ik(leg: &Leg, foot: Vec3) -> [f32; 3] {
         let (d, l1, l2) = (leg.lateral_m, leg.thigh_m, leg.calf_m);
@@ -122,6 +153,30 @@ impl TrotController {
         let beta = (l2 * q3.sin()).atan2(l1 + l2 * q3.cos());
         [crate::geom::wrap_angle(q1), a - beta, q3]
     }
+}
+
+/// The lowest and highest terrain (world z, m) the heightmap shows within `x` (a range along the heading,
+/// m) and `y +- half_width_m` of the base, or None where no sample lies there.
+fn terrain_span(
+    p: &TrotParams,
+    map: &crate::sim::HeightMap,
+    x: [f32; 2],
+    y: f32,
+    half_width_m: f32,
+) -> Option<(f32, f32)> {
+    let at = |[a, b]: [f32; 2], n: usize, i: usize| {
+        if n <= 1 { 0.5 * (a + b) } else { a + (b - a) * i as f32 / (n - 1) as f32 }
+    };
+    let mut span: Option<(f32, f32)> = None;
+    for ix in (0..map.nx).filter(|&ix| (x[0]..=x[1]).contains(&at(p.scan_x_range_m, map.nx, ix))) {
+        for iy in (0..map.ny).filter(|&iy| (at(p.scan_y_range_m, map.ny, iy) - y).abs() <= half_width_m) {
+            let h = map.heights_m.get(ix * map.ny + iy).copied().unwrap_or(f32::NAN);
+            if h.is_finite() {
+                span = Some(span.map_or((h, h), |(lo, hi)| (lo.min(h), hi.max(h))));
+            }
+        }
+    }
+    span
 }
 
 fn smooth(s: f32) -> f32 {
@@ -188,7 +243,28 @@ impl VelocityTracker for TrotController {
                 let land = nominal + step * 0.5 + err * p.raibert_gain_s;
                 let lift = self.lift_off[i];
                 foot = lift + (land - lift) * smooth(u);
-                foot.z = nominal.z + p.clearance_m * (std::f32::consts::PI * u).sin();
+                let arc = (std::f32::consts::PI * u).sin();
+                foot.z = nominal.z + p.clearance_m * arc;
+                if p.terrain_margin_m > 0.0 {
+                    // A step along the swing's path, widened by a cell both ways (the grid is coarse: so the
+                    // window holds the ground the foot stands on, and an edge just past the landing spot):
+                    // rise early to clear the highest terrain by the margin, then come down onto it.
+                    let cell = |r: [f32; 2], n: usize| (r[1] - r[0]).abs() / (n.max(2) - 1) as f32;
+                    let (cx, cy) =
+                        (cell(p.scan_x_range_m, input.heightmap.nx), cell(p.scan_y_range_m, input.heightmap.ny));
+                    let x0 = leg.hip_in_base.x + lift.x.min(land.x) - cx;
+                    let x1 = leg.hip_in_base.x + lift.x.max(land.x) + cx;
+                    let span = terrain_span(&p, input.heightmap, [x0, x1], leg.hip_in_base.y + foot.y, 0.5 * cy);
+                    if let Some((_, hi)) = span.filter(|(lo, hi)| hi - lo > 0.5 * p.clearance_m) {
+                        let hip_z = s.world_from_base.transform_point(leg.hip_in_base).z;
+                        let needed = hi + p.terrain_margin_m - hip_z;
+                        if needed > nominal.z + p.clearance_m {
+                            // Up first, then forward: the foot keeps its lift-off spot for the first 30 %.
+                            let fwd = lift + (land - lift) * smooth((u - 0.3) / 0.7);
+                            foot = Vec3::new(fwd.x, fwd.y, nominal.z + (needed - nominal.z) * (2.5 * arc).min(1.0));
+                        }
+                    }
+                }
                 self.foot[i] = Vec3::new(foot.x, foot.y, nominal.z);
             }
             // Level the trunk: lengthen the legs on the low side.
@@ -227,5 +303,63 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The highest the front-left foot's target gets (world z, m) in 0.6 s of trotting at 0.5 m/s over
+    /// `heights` (a 12 x 11 scan of the default grid), the base standing level at 0.3 m.
+    fn highest_front_left_foot(p: TrotParams, heights: impl Fn(f32) -> f32) -> f32 {
+        use crate::locomotion::VelocityCommand;
+        use crate::sim::{HeightMap, RobotState};
+        let cfg = config::load::<RobotConfig>(None, &[]).unwrap().value;
+        let model = crate::robot::load(&cfg).unwrap();
+        let mut c = TrotController::new(&model, p);
+        let (nx, ny) = (12, 11);
+        let x_at = |ix: usize| p.scan_x_range_m[0] + (p.scan_x_range_m[1] - p.scan_x_range_m[0]) * ix as f32 / 11.0;
+        let map = HeightMap {
+            nx,
+            ny,
+            heights_m: (0..nx).flat_map(|ix| std::iter::repeat_n(heights(x_at(ix)), ny)).collect(),
+            ground_under_base_m: 0.0,
+        };
+        let base = Pose::from_parts(Vec3::new(0.0, 0.0, 0.3), crate::geom::Quat::IDENTITY);
+        let default = [0.0, 0.9, -1.8].repeat(4).try_into().unwrap();
+        let state = RobotState {
+            world_from_base: base,
+            base_linvel_world: Vec3::new(0.5, 0.0, 0.0),
+            base_angvel_world: Vec3::ZERO,
+            joint_pos_rad: default,
+            joint_vel_radps: [0.0; 12],
+        };
+        let command = VelocityCommand { forward_mps: 0.5, yaw_rate_radps: 0.0, stand: false };
+        let input = TrackerInput {
+            state: &state,
+            command,
+            heightmap: &map,
+            foot_contacts: [true; 4],
+            default_joint_pos_rad: &default,
+        };
+        (0..30)
+            .map(|_| {
+                let q = c.act(&input);
+                let (body, _) = &model.feet[0];
+                model.forward_kinematics(base, &q)[*body].transform_point(Vec3::new(0.0, 0.0, -0.213)).z
+            })
+            .fold(f32::MIN, f32::max)
+    }
+
+    #[test]
+    fn swing_clears_a_step_the_scan_shows() {
+        // A 0.15 m box from 0.2 m ahead of the base, under the front feet's landing spots: their swings
+        // reach over it by the margin.
+        let p = TrotParams::default();
+        let boxed = |x: f32| if x > 0.2 { 0.15 } else { 0.0 };
+        let flat = highest_front_left_foot(p, |_| 0.0);
+        let step = highest_front_left_foot(p, boxed);
+        assert!(flat < 0.15, "flat ground: the swing stays at its clearance, apex {flat:.3} m");
+        let want = 0.15 + p.terrain_margin_m - 0.01;
+        assert!(step >= want, "a box ahead: apex {step:.3} m, expected >= {want:.3}");
+        // Blind (no margin): the same swing as on flat ground.
+        let blind = highest_front_left_foot(TrotParams { terrain_margin_m: 0.0, ..p }, boxed);
+        assert!((blind - flat).abs() < 1e-4, "blind over the box {blind:.3} m, flat {flat:.3} m");
     }
 }

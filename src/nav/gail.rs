@@ -90,15 +90,7 @@ pub fn train_gail(
     // The states the policy is trained on: the demonstrations' and, from round 2, its own.
     let mut states = Dataset::new(d);
     states.extend(expert.clone());
-    let mut rounds = vec![Round {
-        round: 0,
-        rows: 0,
-        train_loss: f32::NAN,
-        val_loss: loss(&policy, &val)?,
-        on_policy_val_loss: f32::NAN,
-        held_share: f32::NAN,
-        wall_s: 0.0,
-    }];
+    let mut rounds = vec![Round::untrained(loss(&policy, &val)?, f32::NAN)];
     for round in 0..cfg.dagger_iterations.max(1) {
         if round > 0 {
             // Its own states, as DAgger's rollouts without the expert (no labels used).

@@ -169,6 +169,16 @@ impl Warp {
 }
 
 impl NavEpisode {
+    /// What the success criterion judges a run against: the recorded trajectory, or for stop the point
+    /// where the robot was meant to halt, the last target goal (the rod lowered where the robot was when
+    /// the person said stop).
+    pub fn success_reference(&self) -> std::borrow::Cow<'_, [Vec3]> {
+        match (self.scenario.as_str(), self.timeline.cues.last()) {
+            ("stop", Some(c)) => std::borrow::Cow::Owned(vec![c.goal]),
+            _ => std::borrow::Cow::Borrowed(&self.reference),
+        }
+    }
+
     pub fn new(scene: &Scene, e: &Episode, scaling: &TerrainScaling, name: String) -> Self {
         let scale = scaling.mean();
         // The extent the tiles cover: the recorded path, the goals, the person and the obstacles.
@@ -313,7 +323,7 @@ pub struct RolloutOut {
     /// Per robot, its base position once per navigation step.
     pub trajectories: Vec<Vec<Vec3>>,
     /// Per robot, whether it touched an obstacle that must not be touched (a tire).
-    pub touched_tire: Vec<bool>,
+    pub touched_obstacle: Vec<bool>,
     /// Robot-steps in all, and those in which progressive goal cueing held the timeline.
     pub steps: u64,
     pub held_steps: u64,
@@ -375,7 +385,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     let mut out = RolloutOut {
         data: Dataset::new(rs.layout.input_dim()),
         trajectories: vec![Vec::new(); n],
-        touched_tire: vec![false; n],
+        touched_obstacle: vec![false; n],
         steps: 0,
         held_steps: 0,
     };
@@ -395,7 +405,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
             let pose = st.world_from_base;
             out.trajectories[i].push(pose.translation);
             if has_tires && lp.world.touches_obstacle(i) {
-                out.touched_tire[i] = true;
+                out.touched_obstacle[i] = true;
             }
             let Some(cue) = cueing[i].current(&ep.timeline) else { anyhow::bail!("episode {} has no goals", ep.name) };
             let text = cue.command.as_deref().map(|c| {

@@ -124,6 +124,21 @@ fn nan() -> f32 {
     f32::NAN
 }
 
+impl Round {
+    /// Round 0, before any fitting: what the validation losses fall from.
+    pub fn untrained(val_loss: f32, on_policy_val_loss: f32) -> Self {
+        Self {
+            round: 0,
+            rows: 0,
+            train_loss: f32::NAN,
+            val_loss,
+            on_policy_val_loss,
+            held_share: f32::NAN,
+            wall_s: 0.0,
+        }
+    }
+}
+
 /// What rolling a policy out gave: the labelled states, and the share of steps cueing held.
 pub(super) struct OnPolicy {
     pub data: Dataset,
@@ -324,16 +339,7 @@ pub fn train(
             if cfg.normalize_inputs && !demos.is_empty() {
                 policy.fit_normalization(&demos.rows, cfg.min_input_std)?;
             }
-            // Before any fitting: what the validation losses fall from.
-            let r0 = Round {
-                round: 0,
-                rows: 0,
-                train_loss: f32::NAN,
-                val_loss: loss(&policy, &val)?,
-                on_policy_val_loss: on_policy_val(&policy)?,
-                held_share: f32::NAN,
-                wall_s: 0.0,
-            };
+            let r0 = Round::untrained(loss(&policy, &val)?, on_policy_val(&policy)?);
             (policy, Adam::new(cfg.learning_rate), demos.clone(), vec![r0])
         }
     };
