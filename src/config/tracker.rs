@@ -31,6 +31,13 @@ pub struct TrackerTrainConfig {
     /// by this much, m (0: the prior swings 0.1 m high whatever lies ahead). Default 0 (so a record
     /// written before the option loads as it was trained).
     pub prior_terrain_margin_m: f32,
+    /// When the policy runs (evaluation, navigation, the simulator), not in training: the yaw rate it and
+    /// its prior are commanded is the command plus the integral of the command's error against the measured
+    /// (gyro) yaw rate times this gain, 1/s, so that a policy biased on some turns still turns as asked.
+    /// Default 0 (off; a record from before the option loads as it was).
+    pub yaw_rate_integral_per_s: f32,
+    /// ... the integral clipped to +- this, rad/s. Default 0.6.
+    pub yaw_rate_integral_max_radps: f32,
     /// Joint target = prior + action_scale * action, rad. Default 0.25.
     pub action_scale: f32,
     /// Hidden layers of actor and critic. Default [256, 128].
@@ -146,6 +153,8 @@ impl Default for TrackerTrainConfig {
             stand_probability: 0.1,
             gait_prior: GaitPrior::None,
             prior_terrain_margin_m: 0.0,
+            yaw_rate_integral_per_s: 0.0,
+            yaw_rate_integral_max_radps: 0.6,
             action_scale: 0.25,
             hidden: vec![256, 128],
             init_std: 1.0,
@@ -221,6 +230,12 @@ impl ConfigFile for TrackerTrainConfig {
         }
         if !(0.0..0.5).contains(&self.prior_terrain_margin_m) {
             return bad("prior_terrain_margin_m", "expected a margin in [0, 0.5) m");
+        }
+        if !(self.yaw_rate_integral_per_s >= 0.0 && self.yaw_rate_integral_per_s < 100.0) {
+            return bad("yaw_rate_integral_per_s", "expected a gain in [0, 100) 1/s");
+        }
+        if !(self.yaw_rate_integral_max_radps >= 0.0 && self.yaw_rate_integral_max_radps < 10.0) {
+            return bad("yaw_rate_integral_max_radps", "expected a limit in [0, 10) rad/s");
         }
         if !(self.ppo.learning_rate > 0.0) {
             return bad("ppo.learning_rate", "expected a positive number");

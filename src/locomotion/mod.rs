@@ -16,3 +16,4 @@ pub mod obs;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
+pub mod yaw_integral;

@@ -5,6 +5,7 @@
 use super::obs::{obs_dim, observe};
 use super::tracker::{TrackerInput, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
+use super::yaw_integral::YawRateIntegral;
 use crate::config::{SimConfig, TrackerTrainConfig};
 use crate::nn::ActorCritic;
 use crate::robot::RobotModel;
@@ -23,6 +24,8 @@ pub struct PolicyTracker {
     last_action: [f32; NUM_JOINTS],
     buf: Vec<f32>,
     name: String,
+    /// Integral action on the yaw-rate command (`yaw_rate_integral_per_s`), at run time only.
+    yaw_integral: YawRateIntegral,
 }
 
 // The network is only read; candle tensors on the CPU are safe to share.
@@ -61,6 +64,11 @@ impl PolicyTracker {
             )
         })?;
         let prior = TrotController::prior_for(&cfg, sim, model);
+        let yaw_integral = YawRateIntegral::new(
+            cfg.yaw_rate_integral_per_s,
+            cfg.yaw_rate_integral_max_radps,
+            sim.dt_s * super::rollout::DECIMATION as f32,
+        );
         Ok(Self {
             net: Arc::new(net),
             cfg,
@@ -68,6 +76,7 @@ impl PolicyTracker {
             last_action: [0.0; NUM_JOINTS],
             buf: Vec::new(),
             name: format!("learned ({})", policy.display()),
+            yaw_integral,
         })
     }
 }
@@ -79,12 +88,15 @@ impl VelocityTracker for PolicyTracker {
 
     fn reset(&mut self) {
         self.last_action = [0.0; NUM_JOINTS];
+        self.yaw_integral.reset();
         if let Some(p) = self.prior.as_mut() {
             p.reset();
         }
     }
 
     fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
+        let cmd = self.yaw_integral.command(input.command, input.state.base_angvel_world.z);
+        let input = &TrackerInput { command: cmd, ..*input };
         let base = match self.prior.as_mut() {
             Some(p) => p.act(input),
             None => *input.default_joint_pos_rad,
