@@ -42,14 +42,14 @@ pub struct NavConfig {
     pub gesture_noise_m: f32,
     /// Each of gesture and speech dropped with this probability per episode (the ablation). Default 0.
     pub modality_dropout: f32,
-    /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 4.
+    /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 5.
     pub dagger_iterations: usize,
     /// DAgger's mixture: in round k the expert drives each step with probability dagger_beta^k (0: the
     /// policy alone). Default 0.5.
     pub dagger_beta: f32,
     /// Robots per training episode in a DAgger round. Default 2.
     pub robots_per_episode: usize,
-    /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 4.
+    /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 6.
     pub epochs: usize,
     /// Minibatch size. Default 512.
     pub batch: usize,
@@ -103,10 +103,10 @@ impl Default for NavConfig {
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
-            dagger_iterations: 4,
+            dagger_iterations: 5,
             dagger_beta: 0.5,
             robots_per_episode: 2,
-            epochs: 4,
+            epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
             max_rows: 200_000,
