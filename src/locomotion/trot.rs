@@ -47,7 +47,7 @@ impl Default for TrotParams {
             attitude_gain: 1.0,
             velocity_integral_per_s: 1.5,
             dt_s: 0.02,
-            terrain_margin_m: 0.05,
+            terrain_margin_m: 0.0,
             scan_x_range_m: [-0.45, 1.2],
             scan_y_range_m: [-0.75, 0.75],
         }
@@ -351,7 +351,7 @@ mod tests {
     fn swing_clears_a_step_the_scan_shows() {
         // A 0.15 m box from 0.2 m ahead of the base, under the front feet's landing spots: their swings
         // reach over it by the margin.
-        let p = TrotParams::default();
+        let p = TrotParams { terrain_margin_m: 0.05, ..TrotParams::default() };
         let boxed = |x: f32| if x > 0.2 { 0.15 } else { 0.0 };
         let flat = highest_front_left_foot(p, |_| 0.0);
         let step = highest_front_left_foot(p, boxed);
