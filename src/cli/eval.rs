@@ -2,7 +2,7 @@
 //! (`locomotion::eval`) and prints a table and, with `--json`, the figures.
 
 use super::SetupArgs;
-use crate::locomotion::eval::{BOX_SPEED_HEIGHT_M, EvalSetup, evaluate};
+use crate::locomotion::eval::{BOX_APPROACH_MPS, BOX_SPEED_HEIGHT_M, EvalSetup, evaluate};
 use crate::locomotion::{TrotController, TrotParams};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -102,7 +102,7 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     );
     println!("standing drift {:.3} m", report.stand_drift_m);
     for (h, r) in &report.box_clear_rate {
-        println!("box {h} m cleared by {:.0}% (at 0.8 m/s)", r * 100.0);
+        println!("box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s)", r * 100.0);
     }
     for (v, r) in &report.box_clear_rate_by_speed {
         println!("box {BOX_SPEED_HEIGHT_M:.2} m at {v} m/s cleared by {:.0}%", r * 100.0);

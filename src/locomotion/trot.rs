@@ -6,7 +6,7 @@
 use super::tracker::{TrackerInput, VelocityTracker};
 use crate::geom::{Vec3, roll_pitch};
 use crate::robot::RobotModel;
-use crate::sim::{NUM_FEET, NUM_JOINTS};
+use crate::sim::{NUM_FEET, NUM_JOINTS, axis_sample, axis_spacing};
 
 /// Leg phase offsets FL, FR, RL, RR, in periods: a trot.
 const PHASE: [f32; NUM_FEET] = [0.0, 0.5, 0.5, 0.0];
@@ -48,8 +48,8 @@ impl Default for TrotParams {
             velocity_integral_per_s: 1.5,
             dt_s: 0.02,
             terrain_margin_m: 0.0,
-            scan_x_range_m: [-0.45, 1.2],
-            scan_y_range_m: [-0.75, 0.75],
+            scan_x_range_m: crate::config::GridConfig::default().x_range_m,
+            scan_y_range_m: crate::config::GridConfig::default().y_range_m,
         }
     }
 }
@@ -164,12 +164,9 @@ fn terrain_span(
     y: f32,
     half_width_m: f32,
 ) -> Option<(f32, f32)> {
-    let at = |[a, b]: [f32; 2], n: usize, i: usize| {
-        if n <= 1 { 0.5 * (a + b) } else { a + (b - a) * i as f32 / (n - 1) as f32 }
-    };
     let mut span: Option<(f32, f32)> = None;
-    for ix in (0..map.nx).filter(|&ix| (x[0]..=x[1]).contains(&at(p.scan_x_range_m, map.nx, ix))) {
-        for iy in (0..map.ny).filter(|&iy| (at(p.scan_y_range_m, map.ny, iy) - y).abs() <= half_width_m) {
+    for ix in (0..map.nx).filter(|&ix| (x[0]..=x[1]).contains(&axis_sample(p.scan_x_range_m, map.nx, ix))) {
+        for iy in (0..map.ny).filter(|&iy| (axis_sample(p.scan_y_range_m, map.ny, iy) - y).abs() <= half_width_m) {
             let h = map.heights_m.get(ix * map.ny + iy).copied().unwrap_or(f32::NAN);
             if h.is_finite() {
                 span = Some(span.map_or((h, h), |(lo, hi)| (lo.min(h), hi.max(h))));
@@ -249,9 +246,8 @@ impl VelocityTracker for TrotController {
                     // A step along the swing's path, widened by a cell both ways (the grid is coarse: so the
                     // window holds the ground the foot stands on, and an edge just past the landing spot):
                     // rise early to clear the highest terrain by the margin, then come down onto it.
-                    let cell = |r: [f32; 2], n: usize| (r[1] - r[0]).abs() / (n.max(2) - 1) as f32;
-                    let (cx, cy) =
-                        (cell(p.scan_x_range_m, input.heightmap.nx), cell(p.scan_y_range_m, input.heightmap.ny));
+                    let cx = axis_spacing(p.scan_x_range_m, input.heightmap.nx);
+                    let cy = axis_spacing(p.scan_y_range_m, input.heightmap.ny);
                     let x0 = leg.hip_in_base.x + lift.x.min(land.x) - cx;
                     let x1 = leg.hip_in_base.x + lift.x.max(land.x) + cx;
                     let span = terrain_span(&p, input.heightmap, [x0, x1], leg.hip_in_base.y + foot.y, 0.5 * cy);
@@ -314,11 +310,12 @@ mod tests {
         let model = crate::robot::load(&cfg).unwrap();
         let mut c = TrotController::new(&model, p);
         let (nx, ny) = (12, 11);
-        let x_at = |ix: usize| p.scan_x_range_m[0] + (p.scan_x_range_m[1] - p.scan_x_range_m[0]) * ix as f32 / 11.0;
         let map = HeightMap {
             nx,
             ny,
-            heights_m: (0..nx).flat_map(|ix| std::iter::repeat_n(heights(x_at(ix)), ny)).collect(),
+            heights_m: (0..nx)
+                .flat_map(|ix| std::iter::repeat_n(heights(axis_sample(p.scan_x_range_m, nx, ix)), ny))
+                .collect(),
             ground_under_base_m: 0.0,
         };
         let base = Pose::from_parts(Vec3::new(0.0, 0.0, 0.3), crate::geom::Quat::IDENTITY);

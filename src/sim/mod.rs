@@ -13,6 +13,6 @@ mod world;
 pub use batch::{BatchSim, Layout};
 pub use randomize::{PushSchedule, sample_params};
 pub use robot::{NUM_FEET, NUM_JOINTS, PhysicalParams, RobotState, SimRobot};
-pub use sensing::{HeightMap, grid_points};
+pub use sensing::{HeightMap, axis_sample, axis_spacing, grid_points};
 pub use terrain::{ROBOT_GROUP, TERRAIN_GROUP, Terrain};
 pub use world::SimWorld;

@@ -28,16 +28,24 @@ impl HeightMap {
     }
 }
 
+/// Where sample `i` of `n` lies on a grid axis spanning `range` (m; one sample: the middle).
+pub fn axis_sample([a, b]: [f32; 2], n: usize, i: usize) -> f32 {
+    if n <= 1 { 0.5 * (a + b) } else { a + (b - a) * i as f32 / (n - 1) as f32 }
+}
+
+/// The distance between neighbouring samples of `n` on a grid axis spanning `range`, m (one sample: the span).
+pub fn axis_spacing([a, b]: [f32; 2], n: usize) -> f32 {
+    (b - a).abs() / (n.max(2) - 1) as f32
+}
+
 /// Sample points of `grid` in the gravity-aligned frame of `world_from_base` (x slow, y fast), world frame.
 pub fn grid_points<'a>(grid: &'a GridConfig, world_from_base: &Pose) -> impl Iterator<Item = Vec3> + 'a {
     let heading = Quat::from_rotation_z(yaw(world_from_base.rotation));
     let origin = world_from_base.translation;
-    let lerp = |[a, b]: [f32; 2], n: usize, i: usize| {
-        if n <= 1 { 0.5 * (a + b) } else { a + (b - a) * i as f32 / (n - 1) as f32 }
-    };
     (0..grid.nx).flat_map(move |ix| {
         (0..grid.ny).map(move |iy| {
-            let local = Vec3::new(lerp(grid.x_range_m, grid.nx, ix), lerp(grid.y_range_m, grid.ny, iy), 0.0);
+            let local =
+                Vec3::new(axis_sample(grid.x_range_m, grid.nx, ix), axis_sample(grid.y_range_m, grid.ny, iy), 0.0);
             let p = origin + heading * local;
             Vec3::new(p.x, p.y, 0.0)
         })
