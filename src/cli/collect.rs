@@ -72,6 +72,10 @@ pub struct Args {
     /// trot controller) or `shipped` (assets/policies/tracker.safetensors).
     #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
     pub policy: TrackerChoice,
+    /// Change a run-time option of a learned tracker's record for this run (repeatable):
+    /// `prior_terrain_margin_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
+    #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
+    pub tracker_sets: Vec<String>,
     /// Synthetic: print only failed tries and the summary.
     #[arg(long)]
     pub quiet: bool,
@@ -138,7 +142,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     } else {
         vec![(a.subject.clone(), a.episodes, a.out.clone())]
     };
-    let make_tracker = tracker_factory(&a.policy, &setup.sim_cfg, &setup.model);
+    let make_tracker = tracker_factory(&a.policy, &a.tracker_sets, &setup.sim_cfg, &setup.model);
     eprintln!("robot tracker: {}", make_tracker()?.name());
     let t0 = Instant::now();
     let (mut total_s, mut ok, mut n, mut failed_tries, mut dropped) = (0.0, 0, 0, 0, 0);
@@ -269,7 +273,7 @@ fn live(a: Args, url: &str) -> anyhow::Result<ExitCode> {
             let mut world = SimWorld::new(&setup.sim_cfg, &setup.robot_cfg, setup.model.clone(), &setup.scene);
             let start = world.spawn_pose([0.0, 0.0]);
             world.add_robot(start, PhysicalParams::nominal(&setup.robot_cfg));
-            let tracker = tracker_factory(&a.policy, &setup.sim_cfg, &setup.model)()?;
+            let tracker = tracker_factory(&a.policy, &a.tracker_sets, &setup.sim_cfg, &setup.model)()?;
             eprintln!("simulated robot, tracker: {}", tracker.name());
             Some(ClosedLoop::new(world, vec![tracker], planner))
         }

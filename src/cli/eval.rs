@@ -32,6 +32,10 @@ pub struct TrackerArgs {
     /// A learned tracker written by `lure train tracker` (safetensors, with FILE.json beside it).
     #[arg(long, value_name = "FILE")]
     pub policy: Option<std::path::PathBuf>,
+    /// Change a run-time option of the learned tracker's record for this run (repeatable):
+    /// `prior_terrain_margin_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
+    #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
+    pub tracker_sets: Vec<String>,
     /// Robots per test.
     #[arg(long, default_value_t = 20)]
     pub robots: usize,
@@ -61,9 +65,13 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     let report = match (&a.policy, a.tracker) {
         (Some(p), _) => {
             crate::nn::use_one_thread_unless_set();
-            evaluate(&es, &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model)?)
+            evaluate(
+                &es,
+                &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model, &a.tracker_sets)?,
+            )
         }
         (None, TrackerKind::Trot) => {
+            anyhow::ensure!(a.tracker_sets.is_empty(), "--tracker-set needs --policy (a learned tracker)");
             let params = TrotParams::for_sim(&setup.sim_cfg);
             evaluate(&es, &TrotController::new(&setup.model, params))
         }

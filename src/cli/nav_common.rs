@@ -37,6 +37,10 @@ pub struct NavInputArgs {
     /// shipped learned tracker).
     #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
     pub tracker: TrackerChoice,
+    /// Change a run-time option of a learned tracker's record for this run (repeatable):
+    /// `prior_terrain_margin_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
+    #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
+    pub tracker_sets: Vec<String>,
     /// The text encoder: `minilm` (embedded, offline), `e5:DIR` (the paper's E5, a local Hugging Face
     /// directory with config.json, tokenizer.json, model.safetensors; "query: " prefix) or `bert:DIR` (a
     /// BERT sentence-transformer, no prefix).
@@ -155,7 +159,8 @@ impl NavContext {
         let g = &setup.sim_cfg.obstacle_map;
         let layout =
             NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, cfg.previous_goal, cfg.command_clock);
-        let tracker: TrackerMaker = Box::new(tracker_factory(&a.tracker, &setup.sim_cfg, &setup.model));
+        let tracker: TrackerMaker =
+            Box::new(tracker_factory(&a.tracker, &a.tracker_sets, &setup.sim_cfg, &setup.model));
         Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })
     }
 

@@ -163,6 +163,17 @@ fn apply_set(table: &mut toml::Table, arg: &str) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Applies `sets` (`key.sub=value`, as `--set`) to an already loaded config `value`, named `origin` in errors,
+/// and validates the result.
+pub fn overlay<T: ConfigFile>(value: &T, origin: &str, sets: &[String]) -> Result<T, ConfigError> {
+    let text = toml::to_string(value).map_err(|e| ConfigError::Invalid {
+        path: origin.to_string(),
+        key: String::new(),
+        message: e.to_string(),
+    })?;
+    parse_str(&text, origin, sets)
+}
+
 /// Renders a resolved config as TOML.
 pub fn to_toml<T: Serialize>(value: &T) -> anyhow::Result<String> {
     Ok(toml::to_string_pretty(value)?)

@@ -2,10 +2,10 @@
 //! them the training record with the network layout, gait prior and action scale) and acts with the
 //! policy's mean action.
 
+use super::integral::YawRateIntegral;
 use super::obs::{obs_dim, observe};
 use super::tracker::{TrackerInput, VelocityTracker};
 use super::trot::{TrotController, TrotParams};
-use super::yaw_integral::YawRateIntegral;
 use crate::config::{SimConfig, TrackerTrainConfig};
 use crate::nn::ActorCritic;
 use crate::robot::RobotModel;
@@ -37,9 +37,35 @@ pub fn record_path(policy: &Path) -> PathBuf {
     crate::nn::sidecar(policy, ".json")
 }
 
+/// The keys of a trained tracker's config that may be changed when it runs (`--tracker-set`): they act around
+/// the network, not inside it. The others shape its network or only its training.
+pub const RUN_TIME_KEYS: [&str; 3] =
+    ["prior_terrain_margin_m", "yaw_rate_integral_per_s", "yaw_rate_integral_max_radps"];
+
+/// `cfg` with the run-time overrides `sets` (`key=value`, keys from [`RUN_TIME_KEYS`]) applied.
+pub fn with_run_time_sets(
+    cfg: &TrackerTrainConfig,
+    origin: &str,
+    sets: &[String],
+) -> anyhow::Result<TrackerTrainConfig> {
+    if sets.is_empty() {
+        return Ok(cfg.clone());
+    }
+    for set in sets {
+        let key = set.split_once('=').map_or(set.as_str(), |(k, _)| k).trim();
+        anyhow::ensure!(
+            RUN_TIME_KEYS.contains(&key),
+            "--tracker-set `{set}`: `{key}` is not a run-time option of a trained tracker; those are {}",
+            RUN_TIME_KEYS.join(", ")
+        );
+    }
+    Ok(crate::config::overlay(cfg, origin, sets)?)
+}
+
 impl PolicyTracker {
-    /// Loads `policy` and its record; the observation layout must match this simulator config.
-    pub fn load(policy: &Path, sim: &SimConfig, model: &RobotModel) -> anyhow::Result<Self> {
+    /// Loads `policy` and its record, with the run-time overrides `sets` (see [`RUN_TIME_KEYS`]) applied to the
+    /// record's config; the observation layout must match this simulator config.
+    pub fn load(policy: &Path, sim: &SimConfig, model: &RobotModel, sets: &[String]) -> anyhow::Result<Self> {
         let rec_path = record_path(policy);
         let text =
             std::fs::read_to_string(&rec_path).with_context(|| format!("policy record {}", rec_path.display()))?;
@@ -47,6 +73,7 @@ impl PolicyTracker {
             serde_json::from_str(&text).with_context(|| format!("{} is not JSON", rec_path.display()))?;
         let cfg: TrackerTrainConfig = serde_json::from_value(rec["config"].clone())
             .with_context(|| format!("{}: key `config` is not a tracker training config", rec_path.display()))?;
+        let cfg = with_run_time_sets(&cfg, &format!("{} `config`", rec_path.display()), sets)?;
         let trained_dim = rec["obs_dim"].as_u64().unwrap_or(0) as usize;
         let dim = obs_dim(sim.heightmap.nx * sim.heightmap.ny);
         anyhow::ensure!(
@@ -75,7 +102,11 @@ impl PolicyTracker {
             prior,
             last_action: [0.0; NUM_JOINTS],
             buf: Vec::new(),
-            name: format!("learned ({})", policy.display()),
+            name: if sets.is_empty() {
+                format!("learned ({})", policy.display())
+            } else {
+                format!("learned ({}; {})", policy.display(), sets.join(", "))
+            },
             yaw_integral,
         })
     }
@@ -147,6 +178,7 @@ impl std::str::FromStr for TrackerChoice {
 /// Makes robots' trackers as `choice` says.
 pub fn tracker_factory(
     choice: &TrackerChoice,
+    sets: &[String],
     sim: &SimConfig,
     model: &Arc<RobotModel>,
 ) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
@@ -157,7 +189,13 @@ pub fn tracker_factory(
         TrackerChoice::Shipped => shipped.is_file().then_some(shipped),
     };
     // Loaded once: every robot gets a copy sharing the weights (a load per robot re-read the file).
-    let learned = policy.map(|p| PolicyTracker::load(&p, sim, model).map_err(|e| format!("{e:#}")));
+    let learned = match policy {
+        Some(p) => Some(PolicyTracker::load(&p, sim, model, sets).map_err(|e| format!("{e:#}"))),
+        None if !sets.is_empty() => {
+            Some(Err(format!("--tracker-set {}: only a learned tracker has run-time options", sets.join(" "))))
+        }
+        None => None,
+    };
     let trot = TrotController::new(model, TrotParams::for_sim(sim));
     move || -> anyhow::Result<Box<dyn VelocityTracker>> {
         Ok(match &learned {
@@ -169,5 +207,29 @@ pub fn tracker_factory(
             Some(Err(e)) => anyhow::bail!("{e}"),
             None => Box::new(trot.clone()),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_time_sets_change_only_run_time_keys() {
+        let cfg = TrackerTrainConfig::default();
+        let sets = ["yaw_rate_integral_per_s=0.5".to_string(), "prior_terrain_margin_m=0.05".to_string()];
+        let c = with_run_time_sets(&cfg, "rec.json", &sets).unwrap();
+        assert_eq!(c.yaw_rate_integral_per_s, 0.5);
+        assert_eq!(c.prior_terrain_margin_m, 0.05);
+        assert_eq!((c.hidden.clone(), c.action_scale), (cfg.hidden.clone(), cfg.action_scale));
+
+        let e = with_run_time_sets(&cfg, "rec.json", &["hidden=[8]".into()]).unwrap_err().to_string();
+        assert!(e.contains("`hidden`") && e.contains("yaw_rate_integral_per_s"), "{e}");
+        let e =
+            format!("{:#}", with_run_time_sets(&cfg, "rec.json", &["prior_terrain_margin_m=2".into()]).unwrap_err());
+        assert!(e.contains("rec.json") && e.contains("prior_terrain_margin_m"), "{e}");
+        let e =
+            format!("{:#}", with_run_time_sets(&cfg, "rec.json", &["yaw_rate_integral_per_s=x".into()]).unwrap_err());
+        assert!(e.contains("yaw_rate_integral_per_s"), "{e}");
     }
 }

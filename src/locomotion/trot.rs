@@ -3,6 +3,7 @@
 //! kinematics from the robot model. It is the gait prior for the learned tracker and a walking controller
 //! in its own right; every figure of it comes from `lure eval tracker --tracker trot`.
 
+use super::integral::Integral;
 use super::tracker::{TrackerInput, VelocityTracker};
 use crate::geom::{Vec3, roll_pitch};
 use crate::robot::RobotModel;
@@ -77,6 +78,9 @@ struct Leg {
     calf_m: f32,
 }
 
+/// The limit of each velocity-error integral (m/s forward and lateral, rad/s yaw).
+const VELOCITY_INTEGRAL_LIMIT: f32 = 0.6;
+
 /// The trot controller.
 #[derive(Debug, Clone)]
 pub struct TrotController {
@@ -89,7 +93,7 @@ pub struct TrotController {
     lift_off: [Vec3; NUM_FEET],
     in_swing: [bool; NUM_FEET],
     /// Integrated forward, lateral and yaw-rate error (m/s, m/s, rad/s) added to the stride's command.
-    bias: Vec3,
+    bias: [Integral; 3],
 }
 
 impl TrotController {
@@ -117,7 +121,7 @@ impl TrotController {
             foot: [Vec3::ZERO; NUM_FEET],
             lift_off: [Vec3::ZERO; NUM_FEET],
             in_swing: [false; NUM_FEET],
-            bias: Vec3::ZERO,
+            bias: [Integral::new(p.velocity_integral_per_s, VELOCITY_INTEGRAL_LIMIT, p.dt_s); 3],
         };
         c.reset();
         c
@@ -189,7 +193,7 @@ impl VelocityTracker for TrotController {
     fn reset(&mut self) {
         self.time_s = 0.0;
         self.walking = false;
-        self.bias = Vec3::ZERO;
+        self.bias.iter_mut().for_each(Integral::reset);
         for (i, leg) in self.legs.iter().enumerate() {
             self.foot[i] = Vec3::new(0.0, leg.lateral_m, -self.p.stance_depth_m);
             self.lift_off[i] = self.foot[i];
@@ -210,8 +214,8 @@ impl VelocityTracker for TrotController {
         let v_meas = s.base_linvel_in_base();
         let (v_cmd, w_cmd) = if cmd.stand { (0.0, 0.0) } else { (cmd.forward_mps, cmd.yaw_rate_radps) };
         let err = Vec3::new(v_cmd - v_meas.x, -v_meas.y, w_cmd - s.base_angvel_in_base().z);
-        self.bias = (self.bias + err * (p.velocity_integral_per_s * p.dt_s)).clamp(Vec3::splat(-0.6), Vec3::splat(0.6));
-        let (v_cmd, w_cmd, v_lat) = (v_cmd + self.bias.x, w_cmd + self.bias.z, self.bias.y);
+        let [bx, by, bz]: [f32; 3] = std::array::from_fn(|k| self.bias[k].add(err[k]));
+        let (v_cmd, w_cmd, v_lat) = (v_cmd + bx, w_cmd + bz, by);
         let t_stance = 0.5 * p.period_s;
         let mut q = [0.0; NUM_JOINTS];
         for (i, leg) in self.legs.iter().enumerate() {
