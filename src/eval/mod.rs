@@ -4,4 +4,4 @@ pub mod nav;
 pub mod report;
 pub mod success;
 
-pub use success::{Outcome, success};
+pub use success::{Outcome, success, success_reference};

@@ -11,6 +11,7 @@
 
 use crate::config::ObstacleConfig;
 use crate::geom::Vec3;
+use std::borrow::Cow;
 
 /// A criterion's verdict and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +64,15 @@ fn crossing(traj: &[Vec3], center: [f32; 2], yaw: f32) -> Option<(f32, f32)> {
             None
         }
     })
+}
+
+/// What a scenario's run is judged against: the reference trajectory, or for stop the point where the robot was
+/// meant to halt, the rod's last goal (the handler lowers the rod where the robot is when the person says stop).
+pub fn success_reference<'a>(scenario: &str, trajectory: &'a [Vec3], last_goal: Option<Vec3>) -> Cow<'a, [Vec3]> {
+    match (scenario, last_goal) {
+        ("stop", Some(g)) => Cow::Owned(vec![g]),
+        _ => Cow::Borrowed(trajectory),
+    }
 }
 
 /// Judges `traj` in `scenario` against `reference`. `obstacles` carry their distractor flag;

@@ -300,7 +300,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let mut held = Some(plan.robot_start.translation);
     let mut trajectory = Vec::new();
     let mut reference: Vec<Vec3> = plan.path.clone();
-    let mut stop_point = None;
+    let mut rod_lowered = false;
     let mut arrived = false;
     let mut stepped_on_obstacle = false;
     let stop_after = rng.uniform(2.5, 4.0); // stop scenario: how long the robot walks before "stop"
@@ -372,9 +372,9 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
                 None => rod.goal(robot),
             });
         }
-        if phase == Phase::Stopping && t >= stop_start && stop_point.is_none() {
+        if phase == Phase::Stopping && t >= stop_start && !rod_lowered {
             // The handler lowers the rod where the robot is.
-            stop_point = Some(robot);
+            rod_lowered = true;
             held = Some(robot);
         }
         // Gesture in force.
@@ -419,11 +419,9 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     }
     w.finish()?;
     let obstacles: Vec<(ObstacleConfig, bool)> = plan.obstacles.iter().map(|o| (o.clone(), false)).collect();
-    let (reference, traj) = match s.scenario {
-        "stop" => (vec![stop_point.unwrap_or(plan.robot_start.translation)], trajectory.clone()),
-        _ => (reference, trajectory.clone()),
-    };
-    let mut outcome = success(s.scenario, &obstacles, &reference, &traj, stepped_on_obstacle);
+    // Judged as the evaluation judges it (stop: against the rod's last goal, the one written last).
+    let reference = crate::eval::success_reference(s.scenario, &reference, held);
+    let mut outcome = success(s.scenario, &obstacles, &reference, &trajectory, stepped_on_obstacle);
     if !arrived {
         outcome.success = false;
         outcome.detail = format!("the robot never reached the end of the path; {}", outcome.detail);

@@ -169,14 +169,10 @@ impl Warp {
 }
 
 impl NavEpisode {
-    /// What the success criterion judges a run against: the recorded trajectory, or for stop the point
-    /// where the robot was meant to halt, the last target goal (the rod lowered where the robot was when
-    /// the person said stop).
+    /// What the success criterion judges a run against ([`crate::eval::success_reference`]): the recorded
+    /// trajectory, or for stop the last target goal.
     pub fn success_reference(&self) -> std::borrow::Cow<'_, [Vec3]> {
-        match (self.scenario.as_str(), self.timeline.cues.last()) {
-            ("stop", Some(c)) => std::borrow::Cow::Owned(vec![c.goal]),
-            _ => std::borrow::Cow::Borrowed(&self.reference),
-        }
+        crate::eval::success_reference(&self.scenario, &self.reference, self.timeline.cues.last().map(|c| c.goal))
     }
 
     pub fn new(scene: &Scene, e: &Episode, scaling: &TerrainScaling, name: String) -> Self {
