@@ -139,20 +139,31 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("--resume: {}", adam_path.display()))?;
         eprintln!("resuming {} at iteration {}", a.out.display(), record.iterations_done);
     }
+    let hm = &setup.sim_cfg.heightmap;
+    let mirror = if cfg.ppo.symmetry_coef > 0.0 {
+        anyhow::ensure!(
+            (hm.y_range_m[0] + hm.y_range_m[1]).abs() < 1e-6,
+            "ppo.symmetry_coef needs a heightmap symmetric about y = 0; sim.heightmap.y_range_m is {:?}",
+            hm.y_range_m
+        );
+        Some(crate::locomotion::obs::Mirror::new(hm.nx, hm.ny))
+    } else {
+        None
+    };
     let mut rng = Rng::fork(cfg.seed, 1_000_000 + record.iterations_done as u64);
     let t0 = Instant::now();
     let wall_before = record.wall_s;
     let start = record.iterations_done;
     for it in start..cfg.iterations {
         let ti = Instant::now();
-        let stats = iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, &mut rng, it)
+        let stats = iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, mirror.as_ref(), &mut rng, it)
             .map_err(|e| brief(e).context("training stopped"))?;
         let dt = ti.elapsed().as_secs_f64();
         let steps_per_s = (cfg.envs * cfg.steps_per_iteration) as f64 / dt;
         let done = it + 1 - start;
         let eta = t0.elapsed().as_secs_f64() / done as f64 * (cfg.iterations - it - 1) as f64;
         eprintln!(
-            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} level {:.2} | {:.0} control steps/s ({:.0} physics; rollout {:.2} s, update {:.2} s) ETA {:.0} s",
+            "iter {:>5}/{} reward/step {:+.4} episode return {} value loss {:.4} std {:.3} level {:.2}{} | {:.0} control steps/s ({:.0} physics; rollout {:.2} s, update {:.2} s) ETA {:.0} s",
             it + 1,
             cfg.iterations,
             stats.mean_reward,
@@ -160,6 +171,7 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
             stats.value_loss,
             stats.action_std,
             stats.curriculum_level,
+            if mirror.is_some() { format!(" symmetry {:.4}", stats.symmetry) } else { String::new() },
             steps_per_s,
             steps_per_s * 4.0,
             stats.rollout_s,

@@ -27,6 +27,9 @@ pub struct NavConfig {
     pub min_input_std: f32,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
+    /// The local expert follows the rod's path of the last this many seconds toward g*(t), looking
+    /// `max_goal_m` ahead of the path's point nearest the robot; 0: straight toward g*(t).
+    pub expert_path_s: f32,
     /// GAIL: weight of the squared distance by which a goal exceeds `max_goal_m` in the generator's loss
     /// (nats / m^2), keeping its goals in the action space. Default 10.
     pub gail_goal_bound_weight: f32,
@@ -97,6 +100,7 @@ impl Default for NavConfig {
             normalize_inputs: true,
             min_input_std: 0.05,
             max_goal_m: 1.5,
+            expert_path_s: 0.0,
             gail_goal_bound_weight: 10.0,
             gail_disc_features: 32,
             reach_m: 0.6,
@@ -150,6 +154,9 @@ impl ConfigFile for NavConfig {
             if !(0.0..=1.0).contains(&p) {
                 return bad(k, "expected a probability in [0, 1]");
             }
+        }
+        if !(self.expert_path_s >= 0.0 && self.expert_path_s <= 600.0) {
+            return bad("expert_path_s", "expected seconds in [0, 600]");
         }
         if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
             return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");

@@ -113,6 +113,9 @@ pub struct PpoConfig {
     pub entropy_coef: f32,
     /// Gradient norm clip. Default 1.0.
     pub max_grad_norm: f32,
+    /// Weight of the symmetry loss (mirror-symmetric actions for mirrored observations, the left-right mirror
+    /// of `locomotion::obs::Mirror`; Yu et al. 2018). Default 0 (off).
+    pub symmetry_coef: f32,
 }
 
 /// Reward term weights (legged_gym's, ../shared/reference/robot-facts.md), per second of simulated time.
@@ -178,6 +181,7 @@ impl Default for PpoConfig {
             value_coef: 1.0,
             entropy_coef: 0.01,
             max_grad_norm: 1.0,
+            symmetry_coef: 0.0,
         }
     }
 }

@@ -42,6 +42,63 @@ pub fn observe(input: &TrackerInput, last_action: &[f32; NUM_JOINTS], prior: &[f
     }
 }
 
+/// The left-right mirror of the observation and of the action (the robot's sagittal plane, y -> -y):
+/// `mirrored[j] = sign[j] x original[index[j]]`. Roll and yaw rates, gravity's y, the yaw-rate command and the
+/// hip (abduction) joints change sign; the left and right legs swap (FL <-> FR, RL <-> RR, the joint order of
+/// configs/robot.toml); the heightmap's rows swap across y = 0. A policy that does on the left what it does
+/// on the right satisfies pi(mirror(o)) = mirror(pi(o)) (the symmetry loss of `ppo.symmetry_coef`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mirror {
+    pub obs_index: Vec<u32>,
+    pub obs_sign: Vec<f32>,
+    pub act_index: Vec<u32>,
+    pub act_sign: Vec<f32>,
+}
+
+/// The joints' mirror: (index, sign) per joint.
+fn mirror_joint(j: usize) -> (usize, f32) {
+    let (leg, k) = (j / 3, j % 3);
+    let other = leg ^ 1; // FL(0) <-> FR(1), RL(2) <-> RR(3)
+    (3 * other + k, if k == 0 { -1.0 } else { 1.0 })
+}
+
+impl Mirror {
+    /// For a heightmap of `nx` x `ny` cells (index ix * ny + iy) on a grid symmetric about y = 0.
+    pub fn new(nx: usize, ny: usize) -> Self {
+        let mut obs: Vec<(usize, f32)> = Vec::with_capacity(obs_dim(nx * ny));
+        obs.extend([(0, -1.0), (1, 1.0), (2, -1.0)]); // angular velocity
+        obs.extend([(3, 1.0), (4, -1.0), (5, 1.0)]); // gravity
+        obs.extend([(6, 1.0), (7, -1.0), (8, 1.0)]); // command
+        for block in [9, 21, 33, 45] {
+            obs.extend((0..NUM_JOINTS).map(|j| {
+                let (m, sign) = mirror_joint(j);
+                (block + m, sign)
+            }));
+        }
+        for ix in 0..nx {
+            obs.extend((0..ny).map(|iy| (57 + ix * ny + (ny - 1 - iy), 1.0)));
+        }
+        let act: Vec<(usize, f32)> = (0..NUM_JOINTS).map(mirror_joint).collect();
+        let split =
+            |v: Vec<(usize, f32)>| -> (Vec<u32>, Vec<f32>) { v.into_iter().map(|(i, s)| (i as u32, s)).unzip() };
+        let (obs_index, obs_sign) = split(obs);
+        let (act_index, act_sign) = split(act);
+        Self { obs_index, obs_sign, act_index, act_sign }
+    }
+
+    fn apply(index: &[u32], sign: &[f32], x: &[f32]) -> Vec<f32> {
+        index.iter().zip(sign).map(|(i, s)| s * x[*i as usize]).collect()
+    }
+
+    pub fn obs(&self, o: &[f32]) -> Vec<f32> {
+        Self::apply(&self.obs_index, &self.obs_sign, o)
+    }
+
+    pub fn action(&self, a: &[f32]) -> Vec<f32> {
+        Self::apply(&self.act_index, &self.act_sign, a)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -57,6 +114,53 @@ mod tests {
             joint_pos_rad: [0.5; 12],
             joint_vel_radps: [2.0; 12],
         }
+    }
+
+    #[test]
+    fn the_mirror_of_a_left_turn_is_a_right_turn() {
+        let hm = HeightMap { nx: 2, ny: 3, heights_m: vec![0.0, 0.1, 0.2, 0.0, 0.0, 0.3], ground_under_base_m: 0.0 };
+        let default = [0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.9, -1.8, 0.0, 0.9, -1.8];
+        let cmd = VelocityCommand { forward_mps: 0.5, yaw_rate_radps: 0.4, stand: false };
+        let mut s = state(0.3, Vec3::new(0.2, 0.1, 0.4));
+        // Rolled left, the left hips abducted.
+        s.world_from_base.rotation = Quat::from_rotation_x(0.1);
+        s.joint_pos_rad = default;
+        s.joint_pos_rad[0] = 0.2;
+        s.joint_pos_rad[6] = 0.1;
+        let input = TrackerInput {
+            state: &s,
+            command: cmd,
+            heightmap: &hm,
+            foot_contacts: [true; 4],
+            default_joint_pos_rad: &default,
+        };
+        let mut out = Vec::new();
+        observe(&input, &[0.0; 12], &default, &mut out);
+        // The mirrored robot: rolled right, turning right, the right hips abducted outward, the map flipped.
+        let mut m = state(0.3, Vec3::new(-0.2, 0.1, -0.4));
+        m.world_from_base.rotation = Quat::from_rotation_x(-0.1);
+        m.joint_pos_rad = default;
+        m.joint_pos_rad[3] = -0.2;
+        m.joint_pos_rad[9] = -0.1;
+        m.joint_vel_radps = [-2.0, 2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, 2.0];
+        let hm_m = HeightMap { nx: 2, ny: 3, heights_m: vec![0.2, 0.1, 0.0, 0.3, 0.0, 0.0], ground_under_base_m: 0.0 };
+        let input_m = TrackerInput {
+            state: &m,
+            command: VelocityCommand { yaw_rate_radps: -0.4, ..cmd },
+            heightmap: &hm_m,
+            foot_contacts: [true; 4],
+            default_joint_pos_rad: &default,
+        };
+        let mut want = Vec::new();
+        observe(&input_m, &[0.0; 12], &default, &mut want);
+        let mirror = Mirror::new(2, 3);
+        let got = mirror.obs(&out);
+        for (j, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert!((g - w).abs() < 1e-5, "obs {j}: {g} vs {w}");
+        }
+        assert_eq!(mirror.obs(&got), out, "an involution");
+        let a: Vec<f32> = (0..12).map(|j| j as f32).collect();
+        assert_eq!(mirror.action(&a), vec![-3.0, 4.0, 5.0, -0.0, 1.0, 2.0, -9.0, 10.0, 11.0, -6.0, 7.0, 8.0]);
     }
 
     #[test]

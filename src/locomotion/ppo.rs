@@ -2,6 +2,7 @@
 //! with the weights so `--resume` continues where it stopped.
 
 use super::env::TrackerEnv;
+use super::obs::Mirror;
 use crate::config::PpoConfig;
 use crate::nn::ActorCritic;
 pub use crate::nn::Adam;
@@ -27,6 +28,10 @@ pub struct IterStats {
     /// The obstacle curriculum's mean box level after the iteration.
     #[serde(default)]
     pub curriculum_level: f32,
+    /// The symmetry loss: mean squared difference between the actor's mean action and the mirror of its
+    /// action for the mirrored observation (0 when `symmetry_coef` is 0).
+    #[serde(default)]
+    pub symmetry: f32,
 }
 
 /// Samples from the Gaussian policy: (actions, log-probabilities, values) for `obs` (n x d).
@@ -49,13 +54,16 @@ pub fn act(ac: &ActorCritic, obs: &[f32], n: usize, rng: &mut Rng) -> Result<(Ve
     Ok((actions, logp, value))
 }
 
-/// Collects a rollout and updates the policy once.
+/// Collects a rollout and updates the policy once. With `mirror` and `cfg.symmetry_coef` > 0 the actor's loss
+/// gains `symmetry_coef` x the mean squared difference between pi(o) and mirror(pi(mirror(o))).
+#[allow(clippy::too_many_arguments)]
 pub fn iterate(
     ac: &ActorCritic,
     adam: &mut Adam,
     env: &mut TrackerEnv,
     steps: usize,
     cfg: &PpoConfig,
+    mirror: Option<&Mirror>,
     rng: &mut Rng,
     iteration: usize,
 ) -> Result<IterStats> {
@@ -108,7 +116,16 @@ pub fn iterate(
     let ret_t = Tensor::from_slice(&returns, total, &dev)?;
     let vars: Vec<(String, Var)> = crate::nn::sorted_vars(&ac.varmap)?;
     let mb = total / cfg.minibatches;
-    let (mut vloss_sum, mut surr_sum, mut count) = (0.0f32, 0.0f32, 0);
+    let mirror_t = match mirror {
+        Some(m) if cfg.symmetry_coef > 0.0 => Some((
+            Tensor::from_slice(&m.obs_index, m.obs_index.len(), &dev)?,
+            Tensor::from_slice(&m.obs_sign, (1, m.obs_sign.len()), &dev)?,
+            Tensor::from_slice(&m.act_index, m.act_index.len(), &dev)?,
+            Tensor::from_slice(&m.act_sign, (1, m.act_sign.len()), &dev)?,
+        )),
+        _ => None,
+    };
+    let (mut vloss_sum, mut surr_sum, mut sym_sum, mut count) = (0.0f32, 0.0f32, 0.0f32, 0);
     for _ in 0..cfg.epochs {
         let mut idx: Vec<u32> = (0..total as u32).collect();
         for k in (1..idx.len()).rev() {
@@ -134,7 +151,14 @@ pub fn iterate(
             let vloss = (v - rt)?.sqr()?.mean_all()?;
             let entropy = (log_std.sum_all()? + f64::from(0.5 * (LN_2PI + 1.0) * a_dim as f32))?;
             let loss = ((vloss.clone() * f64::from(cfg.value_coef))? - &surr)?;
-            let loss = (loss - (entropy * f64::from(cfg.entropy_coef))?)?;
+            let mut loss = (loss - (entropy * f64::from(cfg.entropy_coef))?)?;
+            if let Some((oi, os, ai, asg)) = &mirror_t {
+                let mirrored = ac.actor.forward(&o.index_select(oi, 1)?.broadcast_mul(os)?)?;
+                let back = mirrored.index_select(ai, 1)?.broadcast_mul(asg)?;
+                let sym = (&mean - back)?.sqr()?.mean_all()?;
+                sym_sum += sym.to_scalar::<f32>()?;
+                loss = (loss + (sym * f64::from(cfg.symmetry_coef))?)?;
+            }
             let grads = loss.backward()?;
             let gs: Vec<Option<Tensor>> = vars.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             let mut norm2 = 0.0f32;
@@ -167,5 +191,6 @@ pub fn iterate(
         rollout_s,
         update_s: t_update.elapsed().as_secs_f32(),
         curriculum_level: env.mean_level(),
+        symmetry: sym_sum / count.max(1) as f32,
     })
 }

@@ -80,6 +80,56 @@ pub fn expert_goal(world_from_base: &Pose, goal_world: Vec3, max_m: f32) -> [f32
     if n > max_m && n > 0.0 { [x * max_m / n, y * max_m / n] } else { [x, y] }
 }
 
+/// The local expert's label along the rod's path: `path` is the run of cues that ends at the current one (its
+/// goal is g*(t)). The label points at the spot `max_m` ahead, along the path of the rod's goals, of the path's
+/// point nearest the robot (g*(t) itself when that is nearer along the path): a robot that lags or drifts is
+/// led back onto the way the rod went (around a box, between tires) instead of straight at g*(t) across
+/// whatever lies between. Clipped to `max_m` like [`expert_goal`], which it equals with a one-cue path.
+pub fn expert_goal_on_path(world_from_base: &Pose, path: &[Cue], max_m: f32) -> [f32; 2] {
+    let Some(last) = path.last() else { return [0.0, 0.0] };
+    let xy = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
+    let p = xy(world_from_base.translation);
+    // The path's point nearest the robot (the later one of equals: the most progress).
+    let (mut best, mut from, mut at) = (f32::INFINITY, 0, xy(path[0].goal));
+    for (j, w) in path.windows(2).enumerate() {
+        let (a, b) = (xy(w[0].goal), xy(w[1].goal));
+        let d = b - a;
+        let t = if d.length_squared() > 1e-12 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        let q = a + d * t;
+        if q.distance(p) <= best {
+            (best, from, at) = (q.distance(p), j, q);
+        }
+    }
+    // Walk `max_m` on along the path.
+    let mut left = max_m;
+    for c in &path[from + 1..] {
+        let b = xy(c.goal);
+        let seg = at.distance(b);
+        if seg >= left {
+            return expert_goal(world_from_base, at + (b - at) * (left / seg), max_m);
+        }
+        left -= seg;
+        at = b;
+    }
+    expert_goal(world_from_base, last.goal, max_m)
+}
+
+impl Timeline {
+    /// The local expert's label at cue `index` for a robot at `world_from_base`: along the last `path_s`
+    /// seconds of the rod's path ([`expert_goal_on_path`]), or straight toward g*(t) ([`expert_goal`]) with
+    /// `path_s` 0.
+    pub fn expert_label(&self, index: usize, world_from_base: &Pose, max_m: f32, path_s: f32) -> [f32; 2] {
+        let Some(cue) = self.cues.get(index.min(self.cues.len().saturating_sub(1))) else { return [0.0, 0.0] };
+        if !(path_s > 0.0) {
+            return expert_goal(world_from_base, cue.goal, max_m);
+        }
+        let end = index.min(self.cues.len() - 1);
+        let since = cue.t_ns.saturating_sub((f64::from(path_s) * 1e9) as u64);
+        let start = self.cues[..=end].partition_point(|c| c.t_ns < since);
+        expert_goal_on_path(world_from_base, &self.cues[start..=end], max_m)
+    }
+}
+
 /// Where a robot is in its timeline, and how it advances.
 #[derive(Debug, Clone)]
 pub struct Cueing {
@@ -151,6 +201,46 @@ mod tests {
         // To its right (world +x) is -y in its frame; clipped to 1.5 m.
         let g = expert_goal(&pose, Vec3::new(4.0, 1.0, 0.0), 1.5);
         assert!(g[0].abs() < 1e-5 && (g[1] + 1.5).abs() < 1e-5, "{g:?}");
+    }
+
+    #[test]
+    fn the_path_expert_follows_the_rod_around_a_corner() {
+        // The rod went 2 m along +x, then 2 m along +y, one cue per 0.1 m and 0.1 s.
+        let mut tl = line(21);
+        let corner: Vec<Cue> = (1..=20)
+            .map(|k| Cue {
+                t_ns: (20 + k) as u64 * 100_000_000,
+                goal: Vec3::new(2.0, 0.1 * k as f32, 0.0),
+                ..tl.cues[0].clone()
+            })
+            .collect();
+        tl.cues.extend(corner);
+        let last = tl.cues.len() - 1;
+        let at = |x: f32, y: f32| Pose::from_parts(Vec3::new(x, y, 0.3), Quat::IDENTITY);
+        // A robot still at the start when g* is at (2, 2): straight at it cuts the corner; along the path, 1.5 m
+        // down the first leg.
+        let direct = tl.expert_label(last, &at(0.0, 0.0), 1.5, 0.0);
+        assert!((direct[0] - direct[1]).abs() < 1e-5, "{direct:?}");
+        let along = tl.expert_label(last, &at(0.0, 0.0), 1.5, 10.0);
+        assert!((along[0] - 1.5).abs() < 1e-4 && along[1].abs() < 1e-4, "{along:?}");
+        // Drifted 1 m off the first leg: toward the path 1.5 m on from its nearest point (1, 0), i.e. (2, 0.5),
+        // which is (1, 1.5) away, clipped to 1.5 m.
+        let g = tl.expert_label(last, &at(1.0, -1.0), 1.5, 10.0);
+        assert!((g[1] / g[0] - 1.5).abs() < 1e-3 && (g[0].hypot(g[1]) - 1.5).abs() < 1e-4, "{g:?}");
+        // Near the end of the path: g* itself.
+        let g = tl.expert_label(last, &at(2.0, 1.5), 1.5, 10.0);
+        assert!(g[0].abs() < 1e-4 && (g[1] - 0.5).abs() < 1e-4, "{g:?}");
+        // A window of 1 s holds the second leg's last metre only: from the start, its nearest point is (2, 1),
+        // and 1.5 m on is past the end, g* = (2, 2).
+        let g = tl.expert_label(last, &at(0.0, 0.0), 1.5, 1.0);
+        assert!((g[0] - g[1]).abs() < 1e-4 && (g[0].hypot(g[1]) - 1.5).abs() < 1e-4, "{g:?}");
+        let g = tl.expert_label(last, &at(2.0, 0.0), 10.0, 1.0);
+        assert!(g[0].abs() < 1e-4 && (g[1] - 2.0).abs() < 1e-4, "{g:?}");
+        // One cue: the direct expert.
+        assert_eq!(
+            expert_goal_on_path(&at(0.5, 0.5), &tl.cues[..1], 1.5),
+            expert_goal(&at(0.5, 0.5), tl.cues[0].goal, 1.5)
+        );
     }
 
     #[test]

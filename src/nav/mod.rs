@@ -10,4 +10,4 @@ pub mod policy;
 pub mod rollout;
 pub mod train;
 
-pub use cueing::{Cue, Cueing, Timeline, expert_goal};
+pub use cueing::{Cue, Cueing, Timeline, expert_goal, expert_goal_on_path};

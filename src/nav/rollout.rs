@@ -4,7 +4,7 @@
 //! recorded trajectory scale about the episode's start (uniformly, or tile by tile); the person moves with
 //! the layout.
 
-use super::cueing::{Cueing, Timeline, expert_goal};
+use super::cueing::{Cueing, Timeline};
 use super::data::Dataset;
 use super::policy::{NavLayout, NavPolicy, input_row};
 use crate::cli::Setup;
@@ -435,7 +435,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
                 &mut row,
             );
             rows.extend_from_slice(&row);
-            let label = expert_goal(&pose, cue.goal, rs.cfg.max_goal_m);
+            let label = ep.timeline.expert_label(cueing[i].index, &pose, rs.cfg.max_goal_m, rs.cfg.expert_path_s);
             if opt.collect {
                 out.data.push(&row, label);
             }

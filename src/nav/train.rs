@@ -2,7 +2,7 @@
 //! `dagger` rolls the current policy out in the reconstructed scenes, labels every visited state with the
 //! local expert's goal, aggregates and refits; `lure` is DAgger with progressive goal cueing.
 
-use super::cueing::{Timeline, expert_goal};
+use super::cueing::Timeline;
 use super::data::{Dataset, fit, loss};
 use super::policy::{NavPolicy, input_row};
 use super::rollout::{Driver, NavEpisode, RolloutOptions, RolloutOut, RolloutSetup, TerrainScaling, rollout};
@@ -58,7 +58,7 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
     let mut row = Vec::new();
     // The expert's goal of the previous cue, in the world (the policy's memory input).
     let mut last_goal: Option<Vec3> = None;
-    for cue in &tl.cues {
+    for (k, cue) in tl.cues.iter().enumerate() {
         let i = e.states.partition_point(|(t, _)| *t <= cue.t_ns).saturating_sub(1);
         let Some((_, st)) = e.states.get(i) else { continue };
         let pose = pose_of(st);
@@ -88,7 +88,7 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
             last_goal,
             &mut row,
         );
-        let label = expert_goal(&pose, cue.goal, rs.cfg.max_goal_m);
+        let label = tl.expert_label(k, &pose, rs.cfg.max_goal_m, rs.cfg.expert_path_s);
         out.push(&row, label);
         last_goal = Some(crate::geom::yaw_frame(&pose).transform_point(Vec3::new(label[0], label[1], 0.0)));
     }

@@ -33,7 +33,9 @@ fn a_short_ppo_run_raises_the_reward() {
     let mut rng = Rng::seed(3);
     let rewards: Vec<f32> = (0..80)
         .map(|it| {
-            iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, &mut rng, it).unwrap().mean_reward
+            iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, None, &mut rng, it)
+                .unwrap()
+                .mean_reward
         })
         .collect();
     let first = rewards[..10].iter().sum::<f32>() / 10.0;
@@ -41,6 +43,28 @@ fn a_short_ppo_run_raises_the_reward() {
     eprintln!("mean reward per step: first 10 iterations {first:.4}, last 10 {last:.4}");
     // Falls cost the most at first; the policy learns to avoid them: at least a third of the deficit goes.
     assert!(last - first > first.abs() / 3.0, "reward did not improve: {first} -> {last}");
+}
+
+#[test]
+fn the_symmetry_loss_makes_the_policy_mirror_symmetric() {
+    let d = defaults(&[], &[]);
+    let mut cfg = tiny();
+    cfg.ppo.symmetry_coef = 10.0;
+    let mut env = TrackerEnv::new(&cfg, &d.sim, &d.robot, d.model.clone()).unwrap();
+    let ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).unwrap();
+    lure::nn::seeded_init(&ac.varmap, cfg.seed).unwrap();
+    let mirror = lure::locomotion::obs::Mirror::new(d.sim.heightmap.nx, d.sim.heightmap.ny);
+    let mut adam = Adam::new(cfg.ppo.learning_rate);
+    let mut rng = Rng::seed(3);
+    let sym: Vec<f32> = (0..12)
+        .map(|it| {
+            let s = iterate(&ac, &mut adam, &mut env, cfg.steps_per_iteration, &cfg.ppo, Some(&mirror), &mut rng, it);
+            s.unwrap().symmetry
+        })
+        .collect();
+    eprintln!("symmetry loss per iteration: {sym:?}");
+    // Seeded weights are not symmetric; the loss pulls pi(mirror(o)) onto mirror(pi(o)).
+    assert!(sym[0] > 0.0 && sym[11] < 0.5 * sym[0], "symmetry loss did not fall: {sym:?}");
 }
 
 #[test]
