@@ -27,8 +27,8 @@ pub struct NavConfig {
     pub min_input_std: f32,
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
-    /// The local expert follows the rod's path of the last this many seconds toward g*(t), looking
-    /// `max_goal_m` ahead of the path's point nearest the robot; 0: straight toward g*(t).
+    /// The local expert follows the demonstration's robot's path of the last this many seconds, then on to
+    /// g*(t), looking `max_goal_m` ahead of the path's point nearest the robot; 0: straight toward g*(t).
     pub expert_path_s: f32,
     /// GAIL: weight of the squared distance by which a goal exceeds `max_goal_m` in the generator's loss
     /// (nats / m^2), keeping its goals in the action space. Default 10.

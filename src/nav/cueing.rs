@@ -80,19 +80,19 @@ pub fn expert_goal(world_from_base: &Pose, goal_world: Vec3, max_m: f32) -> [f32
     if n > max_m && n > 0.0 { [x * max_m / n, y * max_m / n] } else { [x, y] }
 }
 
-/// The local expert's label along the rod's path: `path` is the run of cues that ends at the current one (its
-/// goal is g*(t)). The label points at the spot `max_m` ahead, along the path of the rod's goals, of the path's
-/// point nearest the robot (g*(t) itself when that is nearer along the path): a robot that lags or drifts is
-/// led back onto the way the rod went (around a box, between tires) instead of straight at g*(t) across
-/// whatever lies between. Clipped to `max_m` like [`expert_goal`], which it equals with a one-cue path.
-pub fn expert_goal_on_path(world_from_base: &Pose, path: &[Cue], max_m: f32) -> [f32; 2] {
+/// The local expert's label along a path: `path` ends at g*(t). The label points at the spot `max_m` ahead,
+/// along the path, of the path's point nearest the robot (g*(t) itself when that is nearer along the path): a
+/// robot that lags or drifts is led back onto the way the demonstration went (around a box, between tires)
+/// instead of straight at g*(t) across whatever lies between. Clipped to `max_m` like [`expert_goal`], which
+/// it equals with a one-point path.
+pub fn expert_goal_on_path(world_from_base: &Pose, path: &[Vec3], max_m: f32) -> [f32; 2] {
     let Some(last) = path.last() else { return [0.0, 0.0] };
     let xy = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
     let p = xy(world_from_base.translation);
     // The path's point nearest the robot (the later one of equals: the most progress).
-    let (mut best, mut from, mut at) = (f32::INFINITY, 0, xy(path[0].goal));
+    let (mut best, mut from, mut at) = (f32::INFINITY, 0, xy(path[0]));
     for (j, w) in path.windows(2).enumerate() {
-        let (a, b) = (xy(w[0].goal), xy(w[1].goal));
+        let (a, b) = (xy(w[0]), xy(w[1]));
         let d = b - a;
         let t = if d.length_squared() > 1e-12 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
         let q = a + d * t;
@@ -102,8 +102,7 @@ pub fn expert_goal_on_path(world_from_base: &Pose, path: &[Cue], max_m: f32) -> 
     }
     // Walk `max_m` on along the path.
     let mut left = max_m;
-    for c in &path[from + 1..] {
-        let b = xy(c.goal);
+    for b in path[from + 1..].iter().map(|b| xy(*b)) {
         let seg = at.distance(b);
         if seg >= left {
             return expert_goal(world_from_base, at + (b - at) * (left / seg), max_m);
@@ -111,13 +110,13 @@ pub fn expert_goal_on_path(world_from_base: &Pose, path: &[Cue], max_m: f32) -> 
         left -= seg;
         at = b;
     }
-    expert_goal(world_from_base, last.goal, max_m)
+    expert_goal(world_from_base, *last, max_m)
 }
 
 impl Timeline {
-    /// The local expert's label at cue `index` for a robot at `world_from_base`: along the last `path_s`
-    /// seconds of the rod's path ([`expert_goal_on_path`]), or straight toward g*(t) ([`expert_goal`]) with
-    /// `path_s` 0.
+    /// The local expert's label at cue `index` for a robot at `world_from_base`: with `path_s` > 0, along the
+    /// path the demonstration's robot took in the last `path_s` seconds, then on to g*(t)
+    /// ([`expert_goal_on_path`]); with `path_s` 0, straight toward g*(t) ([`expert_goal`]).
     pub fn expert_label(&self, index: usize, world_from_base: &Pose, max_m: f32, path_s: f32) -> [f32; 2] {
         let Some(cue) = self.cues.get(index.min(self.cues.len().saturating_sub(1))) else { return [0.0, 0.0] };
         if !(path_s > 0.0) {
@@ -126,7 +125,9 @@ impl Timeline {
         let end = index.min(self.cues.len() - 1);
         let since = cue.t_ns.saturating_sub((f64::from(path_s) * 1e9) as u64);
         let start = self.cues[..=end].partition_point(|c| c.t_ns < since);
-        expert_goal_on_path(world_from_base, &self.cues[start..=end], max_m)
+        let mut path: Vec<Vec3> = self.cues[start..=end].iter().filter_map(|c| c.robot).collect();
+        path.push(cue.goal);
+        expert_goal_on_path(world_from_base, &path, max_m)
     }
 }
 
@@ -204,7 +205,7 @@ mod tests {
     }
 
     #[test]
-    fn the_path_expert_follows_the_rod_around_a_corner() {
+    fn the_path_expert_follows_the_demonstration_around_a_corner() {
         // The rod went 2 m along +x, then 2 m along +y, one cue per 0.1 m and 0.1 s.
         let mut tl = line(21);
         let corner: Vec<Cue> = (1..=20)
@@ -215,6 +216,10 @@ mod tests {
             })
             .collect();
         tl.cues.extend(corner);
+        // The demonstration's robot went where the rod went.
+        for c in &mut tl.cues {
+            c.robot = Some(c.goal);
+        }
         let last = tl.cues.len() - 1;
         let at = |x: f32, y: f32| Pose::from_parts(Vec3::new(x, y, 0.3), Quat::IDENTITY);
         // A robot still at the start when g* is at (2, 2): straight at it cuts the corner; along the path, 1.5 m
@@ -236,11 +241,18 @@ mod tests {
         assert!((g[0] - g[1]).abs() < 1e-4 && (g[0].hypot(g[1]) - 1.5).abs() < 1e-4, "{g:?}");
         let g = tl.expert_label(last, &at(2.0, 0.0), 10.0, 1.0);
         assert!(g[0].abs() < 1e-4 && (g[1] - 2.0).abs() < 1e-4, "{g:?}");
-        // One cue: the direct expert.
-        assert_eq!(
-            expert_goal_on_path(&at(0.5, 0.5), &tl.cues[..1], 1.5),
-            expert_goal(&at(0.5, 0.5), tl.cues[0].goal, 1.5)
-        );
+        // One point: the direct expert.
+        let one = [tl.cues[3].goal];
+        assert_eq!(expert_goal_on_path(&at(0.5, 0.5), &one, 1.5), expert_goal(&at(0.5, 0.5), one[0], 1.5));
+        // The path is the recorded robot's, then g*: a rod that led the robot on, then was lowered behind its
+        // tip (stop), does not send a robot past where it was lowered.
+        let mut stop = line(12);
+        for (k, c) in stop.cues.iter_mut().enumerate() {
+            c.robot = Some(Vec3::new(0.05 * k as f32, 0.0, 0.0));
+        }
+        stop.cues[11].goal = Vec3::new(0.5, 0.0, 0.0);
+        let g = stop.expert_label(11, &at(0.2, 0.0), 1.5, 10.0);
+        assert!((g[0] - 0.3).abs() < 1e-4 && g[1].abs() < 1e-4, "{g:?}");
     }
 
     #[test]
