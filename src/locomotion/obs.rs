@@ -17,9 +17,14 @@ use super::tracker::TrackerInput;
 use crate::geom::projected_gravity;
 use crate::sim::NUM_JOINTS;
 
+/// Where the four 12-joint blocks start (positions, velocities, last action, prior targets).
+const JOINT_BLOCKS: [usize; 4] = [9, 21, 33, 45];
+/// Where the heightmap starts.
+const SCAN_START: usize = 57;
+
 /// Observation length for a heightmap of `cells` cells.
 pub fn obs_dim(cells: usize) -> usize {
-    57 + cells
+    SCAN_START + cells
 }
 
 /// Writes the observation of `input` (with the last action) into `out`.
@@ -69,14 +74,14 @@ impl Mirror {
         obs.extend([(0, -1.0), (1, 1.0), (2, -1.0)]); // angular velocity
         obs.extend([(3, 1.0), (4, -1.0), (5, 1.0)]); // gravity
         obs.extend([(6, 1.0), (7, -1.0), (8, 1.0)]); // command
-        for block in [9, 21, 33, 45] {
+        for block in JOINT_BLOCKS {
             obs.extend((0..NUM_JOINTS).map(|j| {
                 let (m, sign) = mirror_joint(j);
                 (block + m, sign)
             }));
         }
         for ix in 0..nx {
-            obs.extend((0..ny).map(|iy| (57 + ix * ny + (ny - 1 - iy), 1.0)));
+            obs.extend((0..ny).map(|iy| (SCAN_START + ix * ny + (ny - 1 - iy), 1.0)));
         }
         let act: Vec<(usize, f32)> = (0..NUM_JOINTS).map(mirror_joint).collect();
         let split =
@@ -116,6 +121,22 @@ mod tests {
         }
     }
 
+    /// The observation of robot `s` under `command` over `hm`, standing pose `default`.
+    fn observation(
+        s: &RobotState,
+        command: VelocityCommand,
+        hm: &HeightMap,
+        default: &[f32; 12],
+        last: &[f32; 12],
+        prior: &[f32; 12],
+    ) -> Vec<f32> {
+        let input =
+            TrackerInput { state: s, command, heightmap: hm, foot_contacts: [true; 4], default_joint_pos_rad: default };
+        let mut out = Vec::new();
+        observe(&input, last, prior, &mut out);
+        out
+    }
+
     #[test]
     fn the_mirror_of_a_left_turn_is_a_right_turn() {
         let hm = HeightMap { nx: 2, ny: 3, heights_m: vec![0.0, 0.1, 0.2, 0.0, 0.0, 0.3], ground_under_base_m: 0.0 };
@@ -127,15 +148,7 @@ mod tests {
         s.joint_pos_rad = default;
         s.joint_pos_rad[0] = 0.2;
         s.joint_pos_rad[6] = 0.1;
-        let input = TrackerInput {
-            state: &s,
-            command: cmd,
-            heightmap: &hm,
-            foot_contacts: [true; 4],
-            default_joint_pos_rad: &default,
-        };
-        let mut out = Vec::new();
-        observe(&input, &[0.0; 12], &default, &mut out);
+        let out = observation(&s, cmd, &hm, &default, &[0.0; 12], &default);
         // The mirrored robot: rolled right, turning right, the right hips abducted outward, the map flipped.
         let mut m = state(0.3, Vec3::new(-0.2, 0.1, -0.4));
         m.world_from_base.rotation = Quat::from_rotation_x(-0.1);
@@ -144,15 +157,8 @@ mod tests {
         m.joint_pos_rad[9] = -0.1;
         m.joint_vel_radps = [-2.0, 2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, 2.0, -2.0, 2.0, 2.0];
         let hm_m = HeightMap { nx: 2, ny: 3, heights_m: vec![0.2, 0.1, 0.0, 0.3, 0.0, 0.0], ground_under_base_m: 0.0 };
-        let input_m = TrackerInput {
-            state: &m,
-            command: VelocityCommand { yaw_rate_radps: -0.4, ..cmd },
-            heightmap: &hm_m,
-            foot_contacts: [true; 4],
-            default_joint_pos_rad: &default,
-        };
-        let mut want = Vec::new();
-        observe(&input_m, &[0.0; 12], &default, &mut want);
+        let right = VelocityCommand { yaw_rate_radps: -0.4, ..cmd };
+        let want = observation(&m, right, &hm_m, &default, &[0.0; 12], &default);
         let mirror = Mirror::new(2, 3);
         let got = mirror.obs(&out);
         for (j, (g, w)) in got.iter().zip(&want).enumerate() {
@@ -169,15 +175,7 @@ mod tests {
         let default = [0.4; 12];
         let cmd = VelocityCommand { forward_mps: 0.5, yaw_rate_radps: 0.4, stand: false };
         let s = state(0.3, Vec3::new(4.0, 0.0, 0.0));
-        let input = TrackerInput {
-            state: &s,
-            command: cmd,
-            heightmap: &hm,
-            foot_contacts: [true; 4],
-            default_joint_pos_rad: &default,
-        };
-        let mut out = Vec::new();
-        observe(&input, &[0.1; 12], &[0.45; 12], &mut out);
+        let out = observation(&s, cmd, &hm, &default, &[0.1; 12], &[0.45; 12]);
         assert_eq!(out.len(), obs_dim(2));
         assert!((out[0] - 1.0).abs() < 1e-6); // 4 rad/s x 0.25
         assert!((out[5] + 1.0).abs() < 1e-6); // gravity straight down
@@ -187,8 +185,7 @@ mod tests {
         assert!(out[57].abs() < 1e-6 && (out[58] + 0.1).abs() < 1e-6); // 0.3 - 0.3 - h
         // A simulator gone wrong: no NaN, nothing beyond +-100.
         let bad = state(f32::NAN, Vec3::new(1e6, 0.0, 0.0));
-        let input = TrackerInput { state: &bad, ..input };
-        observe(&input, &[0.0; 12], &[0.4; 12], &mut out);
+        let out = observation(&bad, cmd, &hm, &default, &[0.0; 12], &[0.4; 12]);
         assert!(out.iter().all(|x| x.is_finite() && x.abs() <= 100.0));
     }
 }
