@@ -27,6 +27,10 @@ pub struct NavEvalArgs {
     /// Write `<method>.json` here and regenerate `report.md` and `fig6.svg` from every result in it.
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
+    /// Draw every run from above as an SVG (obstacles, the recorded trajectory, the robot's path, the
+    /// verdict) under `DIR/<method>/<split>/<scenario>/`.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
@@ -45,7 +49,8 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             continue;
         }
         let t0 = Instant::now();
-        let scenarios = evaluate(&rs, policy.as_ref(), eps, &cfg.eval_scales, robots, cfg.seed)?;
+        let plots = a.plots.as_ref().map(|d| d.join(&method).join(split_name));
+        let scenarios = evaluate(&rs, policy.as_ref(), eps, &cfg.eval_scales, robots, cfg.seed, plots.as_deref())?;
         let (s, e, e2) = averages(&scenarios);
         reports.push(NavReport {
             policy: a.policy.display().to_string(),

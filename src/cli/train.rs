@@ -1,5 +1,6 @@
-//! `lure train tracker`: trains the learned velocity tracker with PPO in the simulator, with progress,
-//! checkpoints (weights, optimiser state, history) and `--resume`.
+//! `lure train tracker`: trains the learned velocity tracker with PPO in the simulator, stage after stage
+//! when the config lists `stages`, with progress, checkpoints (weights, optimiser state, history) and
+//! `--resume`.
 
 use super::SetupArgs;
 use crate::config::{self, TrackerTrainConfig};
@@ -31,14 +32,15 @@ pub struct TrackerArgs {
     /// Override a training-config value: `--tset envs=16`.
     #[arg(long = "tset", value_name = "KEY=VALUE")]
     pub tsets: Vec<String>,
-    /// The policy file (safetensors); `FILE.json` and `FILE.adam.safetensors` are written beside it.
+    /// The policy file (safetensors); `FILE.json` and `FILE.adam.safetensors` are written beside it. With
+    /// `stages` in the config, the earlier stages' policies go beside it as `NAME.stage1.safetensors`, ...
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
-    /// Continue from the checkpoint at `--out`.
+    /// Continue from the checkpoints: finished stages are kept, the unfinished one continues.
     #[arg(long)]
     pub resume: bool,
-    /// Start from this policy's weights (fine-tuning, e.g. with other reward weights) instead of seeded
-    /// ones; the optimiser starts afresh and the record names the file.
+    /// Start (the first stage) from this policy's weights (fine-tuning, e.g. with other reward weights)
+    /// instead of seeded ones; the optimiser starts afresh and the record names the file.
     #[arg(long, value_name = "FILE", conflicts_with = "resume")]
     pub init: Option<PathBuf>,
 }
@@ -56,6 +58,9 @@ pub struct TrainRecord {
     /// The policy a fine-tuning run started from (`--init`), with its own record.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<serde_json::Value>,
+    /// Which stage of how many this was, when the config has further stages.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stage: Option<[usize; 2]>,
 }
 
 /// A candle error as one line (candle appends a backtrace to some messages).
@@ -78,10 +83,7 @@ fn save(path: &Path, ac: &ActorCritic, adam: &Adam, record: &TrainRecord) -> any
 /// Loads `path`'s weights into `ac` and returns its training record, refusing another observation layout;
 /// errors start with `flag`.
 fn load_trained(ac: &mut ActorCritic, path: &Path, obs_dim: usize, flag: &str) -> anyhow::Result<TrainRecord> {
-    let json = side(path, ".json");
-    let text = std::fs::read_to_string(&json).with_context(|| format!("{flag}: reading {}", json.display()))?;
-    let record: TrainRecord =
-        serde_json::from_str(&text).with_context(|| format!("{flag}: {} is not a training record", json.display()))?;
+    let record = read_record(path, flag)?;
     anyhow::ensure!(
         record.obs_dim == obs_dim,
         "{flag}: {} was trained with {} observations, this setup has {obs_dim}",
@@ -103,7 +105,57 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
     let setup = a.setup.load()?;
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
-    let mut env = TrackerEnv::new(&cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;
+    let stages = cfg.stage_configs()?;
+    let n = stages.len();
+    let mut previous: Option<PathBuf> = a.init.clone();
+    for (k, stage_cfg) in stages.iter().enumerate() {
+        // The last stage writes `--out`; the earlier ones `<out>.stage<k>.safetensors` beside it.
+        let out = if k + 1 == n { a.out.clone() } else { stage_path(&a.out, k + 1) };
+        let exists = side(&out, ".json").is_file();
+        // Resuming: a finished stage is kept, an unfinished one continues, a later one starts afresh.
+        let resume = a.resume && (k == 0 || exists);
+        if resume && exists {
+            let done = read_record(&out, "--resume")?.iterations_done;
+            if done >= stage_cfg.iterations && k + 1 < n {
+                eprintln!("stage {}/{n}: {} is done ({done} iterations)", k + 1, out.display());
+                previous = Some(out);
+                continue;
+            }
+        }
+        if n > 1 {
+            eprintln!("stage {}/{n}: {} iterations into {}", k + 1, stage_cfg.iterations, out.display());
+        }
+        let init = if resume { None } else { previous.as_deref() };
+        train_stage(&setup, stage_cfg, &out, init, resume, (n > 1).then_some([k + 1, n]))?;
+        previous = Some(out);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Where stage `k` (1-based) of a run writing `out` puts its policy: `p.safetensors` -> `p.stage1.safetensors`.
+fn stage_path(out: &Path, k: usize) -> PathBuf {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = name.strip_suffix(".safetensors").unwrap_or(&name);
+    out.with_file_name(format!("{stem}.stage{k}.safetensors"))
+}
+
+/// The training record beside `path`; errors start with `flag`.
+fn read_record(path: &Path, flag: &str) -> anyhow::Result<TrainRecord> {
+    let json = side(path, ".json");
+    let text = std::fs::read_to_string(&json).with_context(|| format!("{flag}: reading {}", json.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{flag}: {} is not a training record", json.display()))
+}
+
+/// One stage: PPO with `cfg` into `out`, from `init`'s weights (or seeded ones), or resuming `out`.
+fn train_stage(
+    setup: &super::Setup,
+    cfg: &TrackerTrainConfig,
+    out: &Path,
+    init: Option<&Path>,
+    resume: bool,
+    stage: Option<[usize; 2]>,
+) -> anyhow::Result<()> {
+    let mut env = TrackerEnv::new(cfg, &setup.sim_cfg, &setup.robot_cfg, setup.model.clone())?;
     let mut ac = ActorCritic::new(env.obs_dim, 12, &cfg.hidden, cfg.init_std).map_err(brief)?;
     crate::nn::seeded_init(&ac.varmap, cfg.seed).map_err(brief)?;
     if cfg.gait_prior != crate::config::GaitPrior::None {
@@ -120,8 +172,9 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         obs_dim: env.obs_dim,
         history: Vec::new(),
         init: None,
+        stage,
     };
-    if let Some(init) = &a.init {
+    if let Some(init) = init {
         let theirs = load_trained(&mut ac, init, env.obs_dim, "--init")?;
         record.init = Some(serde_json::json!({
             "file": init,
@@ -131,13 +184,15 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         }));
         eprintln!("starting from {} ({} iterations)", init.display(), theirs.iterations_done);
     }
-    if a.resume {
-        record = load_trained(&mut ac, &a.out, env.obs_dim, "--resume")?;
-        let adam_path = side(&a.out, ".adam.safetensors");
+    if resume {
+        record = load_trained(&mut ac, out, env.obs_dim, "--resume")?;
+        // The config is this run's (a longer run may resume a shorter one).
+        record.config = cfg.clone();
+        let adam_path = side(out, ".adam.safetensors");
         adam = Adam::load(&adam_path, cfg.ppo.learning_rate, record.adam_step)
             .map_err(brief)
             .with_context(|| format!("--resume: {}", adam_path.display()))?;
-        eprintln!("resuming {} at iteration {}", a.out.display(), record.iterations_done);
+        eprintln!("resuming {} at iteration {}", out.display(), record.iterations_done);
     }
     let hm = &setup.sim_cfg.heightmap;
     let mirror = if cfg.ppo.symmetry_coef > 0.0 {
@@ -185,8 +240,8 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         if record.iterations_done.is_multiple_of(cfg.checkpoint_every.max(1))
             || record.iterations_done == cfg.iterations
         {
-            save(&a.out, &ac, &adam, &record)?;
+            save(out, &ac, &adam, &record)?;
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }

@@ -22,7 +22,7 @@ pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
-pub use tracker::{CurriculumConfig, GaitPrior, PpoConfig, RewardScales, TrackerTrainConfig};
+pub use tracker::{CurriculumConfig, GaitPrior, PpoConfig, RewardScales, TrackerTrainConfig, TrainStage};
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;

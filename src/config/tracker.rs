@@ -49,6 +49,36 @@ pub struct TrackerTrainConfig {
     /// Apply the simulator config's domain randomisation (mass, friction, motor strength, pushes). Default true.
     pub randomize: bool,
     pub curriculum: CurriculumConfig,
+    /// Further training stages, run in order by the same command: each starts from the previous stage's
+    /// policy (the optimiser afresh) with this config plus the stage's overrides. Default none.
+    pub stages: Vec<TrainStage>,
+}
+
+/// A training stage after the first: its iterations, and `KEY=VALUE` overrides (as `--tset`) applied to the
+/// config for it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainStage {
+    /// PPO iterations of this stage.
+    pub iterations: usize,
+    /// Overrides of the config for this stage, `KEY=VALUE` as `--tset` takes them.
+    #[serde(default)]
+    pub set: Vec<String>,
+}
+
+impl TrackerTrainConfig {
+    /// The config of every stage in order: this one (without its stage list), then each stage's overrides on
+    /// it with the stage's iterations.
+    pub fn stage_configs(&self) -> Result<Vec<TrackerTrainConfig>, super::ConfigError> {
+        let first = TrackerTrainConfig { stages: Vec::new(), ..self.clone() };
+        let mut out = vec![first.clone()];
+        for (k, stage) in self.stages.iter().enumerate() {
+            let mut sets = stage.set.clone();
+            sets.push(format!("iterations={}", stage.iterations));
+            out.push(super::overlay(&first, &format!("stage {} of `stages`", k + 2), &sets)?);
+        }
+        Ok(out)
+    }
 }
 
 /// The obstacle curriculum: a share of episodes starts in front of a box (of the robot's level) or a gap
@@ -165,6 +195,7 @@ impl Default for TrackerTrainConfig {
             rewards: RewardScales::default(),
             randomize: true,
             curriculum: CurriculumConfig::default(),
+            stages: Vec::new(),
         }
     }
 }
@@ -243,6 +274,18 @@ impl ConfigFile for TrackerTrainConfig {
         }
         if !(self.ppo.learning_rate > 0.0) {
             return bad("ppo.learning_rate", "expected a positive number");
+        }
+        for (k, stage) in self.stages.iter().enumerate() {
+            let key = format!("stages[{k}]");
+            if stage.iterations == 0 {
+                return bad(&format!("{key}.iterations"), "expected at least 1");
+            }
+            if let Some(s) = stage.set.iter().find(|s| s.trim_start().starts_with("stages")) {
+                return bad(&format!("{key}.set"), &format!("`{s}`: a stage cannot set the stage list"));
+            }
+        }
+        if !self.stages.is_empty() {
+            self.stage_configs().map_err(|e| ("stages".to_string(), e.to_string()))?;
         }
         Ok(())
     }

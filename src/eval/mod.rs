@@ -2,6 +2,7 @@
 
 pub mod nav;
 pub mod report;
+pub mod run_plot;
 pub mod success;
 
 pub use success::{Outcome, success, success_reference};

@@ -4,13 +4,16 @@
 //! against the recorded trajectory, and the navigation error: the distance to the recorded trajectory per
 //! frame, averaged over the episode (m; its mean square beside it, m^2).
 
+use super::run_plot::{self, RunPicture, file_stem};
 use super::success::success;
 use crate::nav::policy::NavPolicy;
 use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
 use crate::nav::train::EpisodeRef;
+use anyhow::Context;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// Steps the last cue holds after the timeline ends (1 s of grace: a robot that overshoots, or is
 /// still far, at the episode's end fails).
@@ -63,7 +66,8 @@ pub struct NavReport {
     pub wall_s: f64,
 }
 
-/// Evaluates `policy` (or the local expert, with `None`) on `episodes`.
+/// Evaluates `policy` (or the local expert, with `None`) on `episodes`; with `plots`, each run is also drawn
+/// there (`<scenario>/<episode>-x<scale>-r<robot>.svg`).
 pub fn evaluate(
     rs: &RolloutSetup,
     policy: Option<&NavPolicy>,
@@ -71,6 +75,7 @@ pub fn evaluate(
     scales: &[f32],
     robots: usize,
     seed: u64,
+    plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
     let jobs: Vec<(usize, f32)> = (0..episodes.len()).flat_map(|k| scales.iter().map(move |s| (k, *s))).collect();
     // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.
@@ -95,28 +100,40 @@ pub fn evaluate(
             };
             let out = rollout(rs, &ep, driver, &opt)?;
             let reference = ep.success_reference();
-            let per_robot = out
-                .trajectories
-                .iter()
-                .zip(&out.touched_obstacle)
-                .map(|(traj, touched)| {
-                    let verdict = success(&ep.scenario, &ep.obstacles, &reference, traj, *touched);
-                    let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
-                    let (mut d, mut d2) = (0.0f64, 0.0f64);
-                    for (f, p) in traj.iter().take(n).enumerate() {
-                        let r = ep.reference[f.min(ep.reference.len().saturating_sub(1))];
-                        let e = f64::from((p.truncate() - r.truncate()).length());
-                        d += e;
-                        d2 += e * e;
-                    }
-                    Run {
-                        ok: verdict.success,
-                        detail: verdict.detail,
-                        error_m: (d / n as f64) as f32,
-                        error2_m2: (d2 / n as f64) as f32,
-                    }
-                })
-                .collect();
+            let mut per_robot = Vec::with_capacity(robots);
+            for (robot, (traj, touched)) in out.trajectories.iter().zip(&out.touched_obstacle).enumerate() {
+                let verdict = success(&ep.scenario, &ep.obstacles, &reference, traj, *touched);
+                let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
+                let (mut d, mut d2) = (0.0f64, 0.0f64);
+                for (f, p) in traj.iter().take(n).enumerate() {
+                    let r = ep.reference[f.min(ep.reference.len().saturating_sub(1))];
+                    let e = f64::from((p.truncate() - r.truncate()).length());
+                    d += e;
+                    d2 += e * e;
+                }
+                if let Some(dir) = plots {
+                    let title = format!("{} ({}), terrain x{scale}, robot {robot}", name, ep.scenario);
+                    let picture = RunPicture {
+                        title: &title,
+                        verdict: &verdict.detail,
+                        success: verdict.success,
+                        obstacles: &ep.obstacles,
+                        reference: &reference,
+                        path: traj,
+                    };
+                    let dir = dir.join(&ep.scenario);
+                    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+                    let path = dir.join(format!("{}-x{scale}-r{robot}.svg", file_stem(name)));
+                    std::fs::write(&path, run_plot::svg(&picture))
+                        .with_context(|| format!("writing {}", path.display()))?;
+                }
+                per_robot.push(Run {
+                    ok: verdict.success,
+                    detail: verdict.detail,
+                    error_m: (d / n as f64) as f32,
+                    error2_m2: (d2 / n as f64) as f32,
+                });
+            }
             Ok((ep.scenario.clone(), k, scale, per_robot))
         })
         .collect();

@@ -125,26 +125,40 @@ fn eval_tracker_json_has_the_contract_keys() {
     }
 }
 
-/// A policy written by `lure train tracker` loads in `lure eval tracker --policy`, and resumes.
+/// A policy written by `lure train tracker` (two stages) loads in `lure eval tracker --policy`, and resumes.
 #[test]
 fn train_then_eval_a_policy() {
     let dir = tempfile::tempdir().unwrap();
     let policy = dir.path().join("p.safetensors");
     let p = policy.to_str().unwrap();
     let small = ["--tset", "envs=4", "--tset", "hidden=[32]", "--tset", "checkpoint_every=1"];
-    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2"];
+    let record = |name: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
+    };
+    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\"]}]";
+    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2", "--tset", stages];
     args.extend(small);
     let o = lure(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("iter     2/2"), "{}", stderr(&o));
-    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--resume"];
+    assert!(stderr(&o).contains("iter     2/2") && stderr(&o).contains("stage 2/2"), "{}", stderr(&o));
+    // Stage 1 beside the policy; stage 2 started from it with its override.
+    let first = record("p.stage1.safetensors.json");
+    assert_eq!((first["iterations_done"].as_u64(), first["stage"][0].as_u64()), (Some(2), Some(1)));
+    let second = record("p.safetensors.json");
+    assert_eq!(second["iterations_done"], 1);
+    assert_eq!(second["config"]["ppo"]["learning_rate"], 0.0001);
+    assert!(second["init"]["file"].as_str().unwrap().ends_with("p.stage1.safetensors"), "{second}");
+    // Resuming a longer run: stage 1 goes on to 3 iterations, stage 2 to 2.
+    let stages = "stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\"]}]";
+    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--tset", stages, "--resume"];
     args.extend(small);
     let o = lure(&args);
     assert!(o.status.success() && stderr(&o).contains("iter     3/3"), "{}", stderr(&o));
-    let record: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("p.safetensors.json")).unwrap()).unwrap();
-    assert_eq!(record["iterations_done"], 3);
-    assert_eq!(record["history"].as_array().unwrap().len(), 3);
+    assert!(stderr(&o).contains("resuming") && stderr(&o).contains("iter     2/2"), "{}", stderr(&o));
+    assert_eq!(record("p.stage1.safetensors.json")["iterations_done"], 3);
+    let record = record("p.safetensors.json");
+    assert_eq!(record["iterations_done"], 2);
+    assert_eq!(record["history"].as_array().unwrap().len(), 2);
     let o = lure(&["eval", "tracker", "--policy", p, "--robots", "1", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

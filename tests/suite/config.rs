@@ -73,3 +73,43 @@ fn broken_configs_name_file_key_and_expectation() {
     let err = config::load::<SceneConfig>(None, &["obstacles=[{kind=\"pyramid\"}]".into()]).unwrap_err().to_string();
     assert!(err.contains("obstacles") && err.contains("pyramid"), "{err}");
 }
+
+/// configs/tracker.toml, stage by stage, is the config the shipped tracker's record says each of its stages
+/// trained with: `lure train tracker` retrains it with one command.
+#[test]
+fn the_tracker_config_s_stages_are_the_shipped_tracker_s() {
+    use lure::config::TrackerTrainConfig;
+    let path = repo().join("configs/tracker.toml");
+    let cfg: TrackerTrainConfig =
+        config::parse_str(&std::fs::read_to_string(&path).unwrap(), "configs/tracker.toml", &[]).unwrap();
+    let stages = cfg.stage_configs().unwrap();
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(repo().join("assets/policies/tracker.safetensors.json")).unwrap())
+            .unwrap();
+    let last: TrackerTrainConfig = serde_json::from_value(record["config"].clone()).unwrap();
+    let first: TrackerTrainConfig = serde_json::from_value(record["init"]["config"].clone()).unwrap();
+    assert_eq!(stages.len(), 2);
+    assert_eq!(stages[0], first, "stage 1");
+    assert_eq!(stages[1], last, "stage 2");
+    assert_eq!(record["init"]["iterations"].as_u64(), Some(stages[0].iterations as u64));
+    assert_eq!(record["iterations_done"].as_u64(), Some(stages[1].iterations as u64));
+}
+
+#[test]
+fn broken_tracker_stages_name_the_stage() {
+    use lure::config::TrackerTrainConfig;
+    for (set, key) in [
+        ("stages=[{iterations=0}]", "stages[0].iterations"),
+        ("stages=[{iterations=5, set=[\"ppo.lr=1\"]}]", "ppo.lr"),
+        ("stages=[{iterations=5, set=[\"hidden=3\"]}]", "stage 2"),
+        ("stages=[{iterations=5, set=[\"stages=[]\"]}]", "stages[0].set"),
+        ("stages=[{iters=5}]", "iters"),
+    ] {
+        let err = config::load::<TrackerTrainConfig>(None, &[set.into()]).unwrap_err().to_string();
+        assert!(err.contains(key), "{set}: {err}");
+    }
+    let two = config::load::<TrackerTrainConfig>(None, &["stages=[{iterations=7, set=[\"seed=9\"]}]".into()]).unwrap();
+    let s = two.value.stage_configs().unwrap();
+    assert_eq!((s[1].iterations, s[1].seed, s[0].seed), (7, 9, 1));
+    assert!(s.iter().all(|c| c.stages.is_empty()));
+}

@@ -69,6 +69,7 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert!(v[5] < v[0], "GAIL validation loss {v:?} must fall below the untrained policy's");
 
     let report = dir.path().join("report");
+    let plots = dir.path().join("plots");
     let o = lure(&[
         "eval",
         "nav",
@@ -83,6 +84,8 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
         "eval_scales=[1.0]",
         "--report",
         report.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
     ]);
     ok(&o);
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -105,6 +108,17 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("| come-here |") && md.contains("0.9715"), "{md}");
     assert!(std::fs::read_to_string(report.join("fig6.svg")).unwrap().starts_with("<svg"));
+    // One picture per run, under method / split / scenario, with the run's verdict.
+    let training = plots.join("lure").join("training");
+    let mut pictures = 0;
+    for s in r["scenarios"].as_object().unwrap().keys() {
+        for f in std::fs::read_dir(training.join(s)).unwrap() {
+            let svg = std::fs::read_to_string(f.unwrap().path()).unwrap();
+            assert!(svg.starts_with("<svg") && (svg.contains("success: ") || svg.contains("failure: ")));
+            pictures += 1;
+        }
+    }
+    assert_eq!(pictures, r["episodes"].as_u64().unwrap() as usize, "one scale, one robot: a picture per episode");
 
     // A policy trained with another encoder is refused, naming the field.
     let meta_path = format!("{}.json", lure_p.display());
