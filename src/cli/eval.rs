@@ -33,7 +33,9 @@ pub struct TrackerArgs {
     #[arg(long, value_name = "FILE")]
     pub policy: Option<std::path::PathBuf>,
     /// Change a run-time option of the learned tracker's record for this run (repeatable):
-    /// `prior_terrain_margin_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
+    /// `prior_terrain_margin_m`, `prior_follow_terrain`, `yaw_rate_integral_per_s`,
+    /// `yaw_rate_integral_max_radps`; the trot controller takes the first two (its terrain-aware swing and
+    /// stance).
     #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
     pub tracker_sets: Vec<String>,
     /// Robots per test.
@@ -71,8 +73,25 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
             )
         }
         (None, TrackerKind::Trot) => {
-            anyhow::ensure!(a.tracker_sets.is_empty(), "--tracker-set needs --policy (a learned tracker)");
-            let params = TrotParams::for_sim(&setup.sim_cfg);
+            let mut params = TrotParams::for_sim(&setup.sim_cfg);
+            for set in &a.tracker_sets {
+                // The trot controller has two of the run-time options: its terrain-aware swing and stance.
+                let bad = || {
+                    anyhow::anyhow!(
+                        "--tracker-set `{set}`: the trot controller takes prior_terrain_margin_m=M (m, in [0, 0.5)) and \
+                     prior_follow_terrain=true|false"
+                    )
+                };
+                let (key, value) = set.split_once('=').ok_or_else(bad)?;
+                match key.trim() {
+                    "prior_terrain_margin_m" => {
+                        params.terrain_margin_m =
+                            value.trim().parse().ok().filter(|m| (0.0..0.5).contains(m)).ok_or_else(bad)?
+                    }
+                    "prior_follow_terrain" => params.follow_terrain = value.trim().parse().map_err(|_| bad())?,
+                    _ => return Err(bad()),
+                }
+            }
             evaluate(&es, &TrotController::new(&setup.model, params))
         }
     };
@@ -109,12 +128,27 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         report.fall_rate * 100.0
     );
     println!("standing drift {:.3} m", report.stand_drift_m);
-    for (h, r) in &report.box_clear_rate {
-        println!("box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s)", r * 100.0);
+    let pc = |x: f32| x * 100.0;
+    for (h, o) in &report.box_outcomes {
+        println!(
+            "box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s; fell {:.0}%, stopped short {:.0}%, on it {:.0}%)",
+            pc(o.passed),
+            pc(o.fell),
+            pc(o.short_of_it),
+            pc(o.on_it)
+        );
     }
     for (v, r) in &report.box_clear_rate_by_speed {
         println!("box {BOX_SPEED_HEIGHT_M:.2} m at {v} m/s cleared by {:.0}%", r * 100.0);
     }
-    println!("tire gap passed by {:.0}%", report.tire_pass_rate * 100.0);
+    let t = &report.tire_outcome;
+    println!(
+        "tire gap passed by {:.0}% (a foot on a tire {:.0}%, fell {:.0}%, stopped short {:.0}%, between {:.0}%)",
+        pc(t.passed),
+        pc(t.failed),
+        pc(t.fell),
+        pc(t.short_of_it),
+        pc(t.on_it)
+    );
     Ok(ExitCode::SUCCESS)
 }

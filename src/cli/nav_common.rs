@@ -38,7 +38,7 @@ pub struct NavInputArgs {
     #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
     pub tracker: TrackerChoice,
     /// Change a run-time option of a learned tracker's record for this run (repeatable):
-    /// `prior_terrain_margin_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
+    /// `prior_terrain_margin_m`, `prior_follow_terrain`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`.
     #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
     pub tracker_sets: Vec<String>,
     /// The text encoder: `minilm` (embedded, offline), `e5:DIR` (the paper's E5, a local Hugging Face

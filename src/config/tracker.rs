@@ -31,6 +31,10 @@ pub struct TrackerTrainConfig {
     /// by this much, m (0: the prior swings 0.1 m high whatever lies ahead). Default 0 (so a record
     /// written before the option loads as it was trained).
     pub prior_terrain_margin_m: f32,
+    /// With the trot prior: each foot's stance height follows the terrain under it (a foot on a box stands
+    /// that much higher relative to the hips, less the mean of the four feet), so the trunk stays level and
+    /// rises over a step. Default false (so a record written before the option loads as it was trained).
+    pub prior_follow_terrain: bool,
     /// When the policy runs (evaluation, navigation, the simulator), not in training: the yaw rate it and
     /// its prior are commanded is the command plus the integral of the command's error against the measured
     /// (gyro) yaw rate times this gain, 1/s, so that a policy biased on some turns still turns as asked.
@@ -186,6 +190,7 @@ impl Default for TrackerTrainConfig {
             stand_probability: 0.1,
             gait_prior: GaitPrior::None,
             prior_terrain_margin_m: 0.0,
+            prior_follow_terrain: false,
             yaw_rate_integral_per_s: 0.0,
             yaw_rate_integral_max_radps: 0.6,
             action_scale: 0.25,

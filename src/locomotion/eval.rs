@@ -81,7 +81,11 @@ pub struct TrackerReport {
     pub box_clear_rate: BTreeMap<String, f32>,
     /// The 0.15 m box, keyed by approach speed in m/s ("0.4", ...).
     pub box_clear_rate_by_speed: BTreeMap<String, f32>,
+    /// How the robots at each box (0.8 m/s) ended: passed (the clear rate), fell, short of the box, on it.
+    pub box_outcomes: BTreeMap<String, Passage>,
     pub tire_pass_rate: f32,
+    /// How the robots at the tires ended (`failed`: a foot on a tire).
+    pub tire_outcome: Passage,
     pub grid: Vec<GridCell>,
 }
 
@@ -135,27 +139,61 @@ fn run_world<T: VelocityTracker + Clone>(
     world
 }
 
-/// Share of robots that, commanded straight ahead at `speed_mps` for `seconds` through `scene`, end past
-/// `pass_x_m` without falling or failing `fails` at any control period.
+/// How the robots of a passage test ended, as shares of the robots.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Passage {
+    /// Past the line, upright, never failing the test's criterion.
+    pub passed: f32,
+    /// Fell at some control period.
+    pub fell: f32,
+    /// Failed the test's own criterion (a foot on a tire), upright.
+    pub failed: f32,
+    /// Upright and never failing, but ended short of the obstacle's near edge ...
+    pub short_of_it: f32,
+    /// ... or between its near edge and the line (on top of a box, or stuck on its far edge).
+    pub on_it: f32,
+}
+
+/// How robots commanded straight ahead at `speed_mps` for `seconds` through `scene` ended: past `pass_x_m`
+/// without falling or failing `fails` at any control period, or not, and then where (`near_x_m`: the
+/// obstacle's near edge).
 #[allow(clippy::too_many_arguments)]
-fn pass_rate<T: VelocityTracker + Clone>(
+fn passage<T: VelocityTracker + Clone>(
     setup: &EvalSetup,
     tracker: &T,
     scene: &SceneConfig,
     speed_mps: f32,
     seconds: f32,
     seed: u64,
+    near_x_m: f32,
     pass_x_m: f32,
     fails: impl Fn(&SimWorld, usize) -> bool,
-) -> f32 {
+) -> Passage {
     let n = setup.robots;
     let cmd = VelocityCommand { forward_mps: speed_mps, yaw_rate_radps: 0.0, stand: false };
-    let mut bad = vec![false; n];
+    let (mut fell, mut failed) = (vec![false; n], vec![false; n]);
     let w = run_world(setup, scene, tracker, standing_start(setup, 0.0, 0.0), cmd, seconds, false, seed, |w, i, _| {
-        bad[i] |= fallen(w, i) || fails(w, i);
+        fell[i] |= fallen(w, i);
+        failed[i] |= fails(w, i);
     });
-    let passed = (0..n).filter(|&i| !bad[i] && w.state(i).world_from_base.translation.x > pass_x_m).count();
-    passed as f32 / n as f32
+    let mut out = Passage::default();
+    let share = 1.0 / n as f32;
+    for i in 0..n {
+        let x = w.state(i).world_from_base.translation.x;
+        let slot = if fell[i] {
+            &mut out.fell
+        } else if failed[i] {
+            &mut out.failed
+        } else if x > pass_x_m {
+            &mut out.passed
+        } else if x < near_x_m {
+            &mut out.short_of_it
+        } else {
+            &mut out.on_it
+        };
+        *slot += share;
+    }
+    out
 }
 
 fn standing_start(setup: &EvalSetup, x: f32, y: f32) -> Pose {
@@ -244,18 +282,19 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         };
         // 8 s, or long enough to get past the box at a slow speed.
         let seconds = ((box_x + 2.0) / speed + 2.0).max(8.0);
-        pass_rate(setup, tracker, &scene, speed, seconds, setup.seed + 200, box_x + 0.5, |_, _| false)
+        passage(setup, tracker, &scene, speed, seconds, setup.seed + 200, box_x - 0.15, box_x + 0.5, |_, _| false)
     };
-    let box_clear_rate: BTreeMap<String, f32> =
+    let box_outcomes: BTreeMap<String, Passage> =
         BOX_HEIGHTS_M.par_iter().map(|&h| (format!("{h:.2}"), box_rate(h, BOX_APPROACH_MPS))).collect();
+    let box_clear_rate = box_outcomes.iter().map(|(k, p)| (k.clone(), p.passed)).collect();
     // The protocol's own speed was run above.
-    let at_approach = box_clear_rate.get(&format!("{BOX_SPEED_HEIGHT_M:.2}")).copied();
+    let at_approach = box_outcomes.get(&format!("{BOX_SPEED_HEIGHT_M:.2}")).map(|p| p.passed);
     let box_clear_rate_by_speed: BTreeMap<String, f32> = BOX_SPEEDS_MPS
         .par_iter()
         .map(|&v| {
             let rate = match at_approach {
                 Some(r) if v == BOX_APPROACH_MPS => r,
-                _ => box_rate(BOX_SPEED_HEIGHT_M, v),
+                _ => box_rate(BOX_SPEED_HEIGHT_M, v).passed,
             };
             (v.to_string(), rate)
         })
@@ -276,8 +315,9 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             .collect(),
         ..SceneConfig::default()
     };
-    let tire_pass_rate =
-        pass_rate(setup, tracker, &scene, 0.6, 7.0, setup.seed + 300, tires_x + 0.6, |w, i| w.touches_obstacle(i));
+    let tire = passage(setup, tracker, &scene, 0.6, 7.0, setup.seed + 300, tires_x - 0.3, tires_x + 0.6, |w, i| {
+        w.touches_obstacle(i)
+    });
 
     TrackerReport {
         tracker: tracker.name(),
@@ -290,7 +330,9 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         stand_drift_m,
         box_clear_rate,
         box_clear_rate_by_speed,
-        tire_pass_rate,
+        box_outcomes,
+        tire_pass_rate: tire.passed,
+        tire_outcome: tire,
         grid,
     }
 }

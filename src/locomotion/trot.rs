@@ -32,6 +32,11 @@ pub struct TrotParams {
     /// A swinging foot clears the highest terrain the heightmap shows along its path by this much, m
     /// (0: a fixed `clearance_m` over flat ground, blind to obstacles).
     pub terrain_margin_m: f32,
+    /// Each foot's stance height follows the terrain under it (the heightmap): a foot on a box stands that
+    /// much higher relative to the hips, less the mean over the four feet, so the trunk stays level and rises
+    /// over a step by half of it instead of the front legs folding under it (false: every foot at
+    /// `stance_depth_m` below its hip).
+    pub follow_terrain: bool,
     /// The heightmap's grid (the simulator's `heightmap`): nearest and farthest sample along x, rightmost
     /// and leftmost along y, m, in the base's heading frame.
     pub scan_x_range_m: [f32; 2],
@@ -49,6 +54,7 @@ impl Default for TrotParams {
             velocity_integral_per_s: 1.5,
             dt_s: 0.02,
             terrain_margin_m: 0.0,
+            follow_terrain: false,
             scan_x_range_m: crate::config::GridConfig::default().x_range_m,
             scan_y_range_m: crate::config::GridConfig::default().y_range_m,
         }
@@ -81,17 +87,32 @@ struct Leg {
 /// The limit of each velocity-error integral (m/s forward and lateral, rad/s yaw).
 const VELOCITY_INTEGRAL_LIMIT: f32 = 0.6;
 
+/// The most a foot's stance height follows the terrain, m (the legs reach 0.16-0.42 m below the hips).
+const MAX_TERRAIN_LIFT_M: f32 = 0.12;
+
+/// With `follow_terrain`, the gait period near a step is this many times the period (slower swings).
+const STEP_PERIOD_FACTOR: f32 = 1.5;
+/// ... a step this far ahead of a foot or behind it, m.
+const STEP_LOOK_AHEAD_M: f32 = 0.3;
+const STEP_LOOK_BEHIND_M: f32 = 0.1;
+
 /// The trot controller.
 #[derive(Debug, Clone)]
 pub struct TrotController {
     p: TrotParams,
     legs: [Leg; NUM_FEET],
     time_s: f32,
+    /// Time the gait was held back, s: with `follow_terrain` the period stretches near steps, so the gait's
+    /// clock is `time_s` less this.
+    held_back_s: f32,
     walking: bool,
     /// Per leg: where its foot is (stance: moving back with the ground) or lifted from (swing), hip frame.
     foot: [Vec3; NUM_FEET],
     lift_off: [Vec3; NUM_FEET],
     in_swing: [bool; NUM_FEET],
+    /// Per leg, the terrain height (world z, m) its foot stands on, or will land on while it swings: the
+    /// heightmap's highest sample within half a cell of the landing spot (with `follow_terrain`).
+    ground_z: [f32; NUM_FEET],
     /// Integrated forward, lateral and yaw-rate error (m/s, m/s, rad/s) added to the stride's command.
     bias: [Integral; 3],
 }
@@ -117,10 +138,12 @@ impl TrotController {
             p,
             legs,
             time_s: 0.0,
+            held_back_s: 0.0,
             walking: false,
             foot: [Vec3::ZERO; NUM_FEET],
             lift_off: [Vec3::ZERO; NUM_FEET],
             in_swing: [false; NUM_FEET],
+            ground_z: [0.0; NUM_FEET],
             bias: [Integral::new(p.velocity_integral_per_s, VELOCITY_INTEGRAL_LIMIT, p.dt_s); 3],
         };
         c.reset();
@@ -137,9 +160,32 @@ impl TrotController {
             crate::config::GaitPrior::None => None,
             crate::config::GaitPrior::Trot => Some(Self::new(
                 model,
-                TrotParams { terrain_margin_m: cfg.prior_terrain_margin_m, ..TrotParams::for_sim(sim) },
+                TrotParams {
+                    terrain_margin_m: cfg.prior_terrain_margin_m,
+                    follow_terrain: cfg.prior_follow_terrain,
+                    ..TrotParams::for_sim(sim)
+                },
             )),
         }
+    }
+
+    /// Whether the heightmap shows a step (more than half the swing clearance) under or just ahead of a foot.
+    fn step_ahead(&self, map: &crate::sim::HeightMap) -> bool {
+        let p = &self.p;
+        let cy = axis_spacing(p.scan_y_range_m, map.ny);
+        (0..NUM_FEET).any(|i| {
+            let (leg, f) = (&self.legs[i], self.foot[i]);
+            let x = leg.hip_in_base.x + f.x;
+            terrain_span(p, map, [x - STEP_LOOK_BEHIND_M, x + STEP_LOOK_AHEAD_M], leg.hip_in_base.y + f.y, 0.5 * cy)
+                .is_some_and(|(lo, hi)| hi - lo > 0.5 * p.clearance_m)
+        })
+    }
+
+    /// Per foot, how much higher than the mean of the four the ground it stands on (or will land on) is, m,
+    /// within +-`MAX_TERRAIN_LIFT_M`.
+    fn terrain_lift(&self) -> [f32; NUM_FEET] {
+        let mean = self.ground_z.iter().sum::<f32>() / NUM_FEET as f32;
+        self.ground_z.map(|g| (g - mean).clamp(-MAX_TERRAIN_LIFT_M, MAX_TERRAIN_LIFT_M))
     }
 
     /// Joint angles (hip, thigh, calf) putting the foot at `foot` relative to the hip joint, base axes.
@@ -192,6 +238,7 @@ impl VelocityTracker for TrotController {
 
     fn reset(&mut self) {
         self.time_s = 0.0;
+        self.held_back_s = 0.0;
         self.walking = false;
         self.bias.iter_mut().for_each(Integral::reset);
         for (i, leg) in self.legs.iter().enumerate() {
@@ -199,6 +246,7 @@ impl VelocityTracker for TrotController {
             self.lift_off[i] = self.foot[i];
             self.in_swing[i] = false;
         }
+        self.ground_z = [0.0; NUM_FEET];
     }
 
     fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
@@ -208,23 +256,31 @@ impl VelocityTracker for TrotController {
         if cmd.stand && !self.walking {
             return *input.default_joint_pos_rad;
         }
-        self.walking = !cmd.stand || self.time_s % p.period_s > p.dt_s;
+        self.walking = !cmd.stand || (self.time_s - self.held_back_s) % p.period_s > p.dt_s;
         self.time_s += p.dt_s;
+        let near_step = p.follow_terrain && self.step_ahead(input.heightmap);
+        if near_step {
+            // Near a step, slower swings: the feet have the time to rise over it.
+            self.held_back_s += p.dt_s * (1.0 - 1.0 / STEP_PERIOD_FACTOR);
+        }
         let (roll, pitch) = roll_pitch(s.world_from_base.rotation);
         let v_meas = s.base_linvel_in_base();
         let (v_cmd, w_cmd) = if cmd.stand { (0.0, 0.0) } else { (cmd.forward_mps, cmd.yaw_rate_radps) };
         let err = Vec3::new(v_cmd - v_meas.x, -v_meas.y, w_cmd - s.base_angvel_in_base().z);
-        let [bx, by, bz]: [f32; 3] = std::array::from_fn(|k| self.bias[k].add(err[k]));
+        // The velocity integrals hold near a step (a robot slowed by climbing would overshoot past it).
+        let [bx, by, bz]: [f32; 3] =
+            std::array::from_fn(|k| if near_step { self.bias[k].value() } else { self.bias[k].add(err[k]) });
         let (v_cmd, w_cmd, v_lat) = (v_cmd + bx, w_cmd + bz, by);
         let t_stance = 0.5 * p.period_s;
+        let lift = if p.follow_terrain { self.terrain_lift() } else { [0.0; NUM_FEET] };
         let mut q = [0.0; NUM_JOINTS];
         for (i, leg) in self.legs.iter().enumerate() {
-            let nominal = Vec3::new(0.0, leg.lateral_m, -p.stance_depth_m);
+            let nominal = Vec3::new(0.0, leg.lateral_m, -p.stance_depth_m + lift[i]);
             // Velocity of the ground under this foot, in the base frame, for the commanded motion.
             let r = leg.hip_in_base + nominal;
             let v_des = Vec3::new(v_cmd - w_cmd * r.y, v_lat + w_cmd * r.x, 0.0);
             let step = v_des * t_stance;
-            let phase = (self.time_s / p.period_s + PHASE[i]).fract();
+            let phase = ((self.time_s - self.held_back_s) / p.period_s + PHASE[i]).fract();
             let mut foot;
             if phase < 0.5 {
                 // Stance: the foot stays on the ground, i.e. moves back in the base frame with the commanded
@@ -244,6 +300,15 @@ impl VelocityTracker for TrotController {
                 let land = nominal + step * 0.5 + err * p.raibert_gain_s;
                 let lift = self.lift_off[i];
                 foot = lift + (land - lift) * smooth(u);
+                if p.follow_terrain {
+                    let cx = axis_spacing(p.scan_x_range_m, input.heightmap.nx);
+                    let cy = axis_spacing(p.scan_y_range_m, input.heightmap.ny);
+                    let (x, y) = (leg.hip_in_base.x + land.x, leg.hip_in_base.y + land.y);
+                    if let Some((_, hi)) = terrain_span(&p, input.heightmap, [x - 0.5 * cx, x + 0.5 * cx], y, 0.5 * cy)
+                    {
+                        self.ground_z[i] = hi;
+                    }
+                }
                 let arc = (std::f32::consts::PI * u).sin();
                 foot.z = nominal.z + p.clearance_m * arc;
                 if p.terrain_margin_m > 0.0 {
@@ -305,9 +370,9 @@ mod tests {
         }
     }
 
-    /// The highest the front-left foot's target gets (world z, m) in 0.6 s of trotting at 0.5 m/s over
+    /// Each foot's target (world, m) every control period of `steps` periods of trotting at 0.5 m/s over
     /// `heights` (a 12 x 11 scan of the default grid), the base standing level at 0.3 m.
-    fn highest_front_left_foot(p: TrotParams, heights: impl Fn(f32) -> f32) -> f32 {
+    fn feet_over(p: TrotParams, heights: impl Fn(f32) -> f32, steps: usize) -> Vec<[Vec3; NUM_FEET]> {
         use crate::locomotion::VelocityCommand;
         use crate::sim::{HeightMap, RobotState};
         let cfg = config::load::<RobotConfig>(None, &[]).unwrap().value;
@@ -339,13 +404,49 @@ mod tests {
             foot_contacts: [true; 4],
             default_joint_pos_rad: &default,
         };
-        (0..30)
+        (0..steps)
             .map(|_| {
                 let q = c.act(&input);
-                let (body, _) = &model.feet[0];
-                model.forward_kinematics(base, &q)[*body].transform_point(Vec3::new(0.0, 0.0, -0.213)).z
+                let poses = model.forward_kinematics(base, &q);
+                std::array::from_fn(|i| poses[model.feet[i].0].transform_point(Vec3::new(0.0, 0.0, -0.213)))
             })
-            .fold(f32::MIN, f32::max)
+            .collect()
+    }
+
+    /// The highest the front-left foot's target gets (world z, m) in 0.6 s of trotting (see `feet_over`).
+    fn highest_front_left_foot(p: TrotParams, heights: impl Fn(f32) -> f32) -> f32 {
+        feet_over(p, heights, 30).iter().map(|f| f[0].z).fold(f32::MIN, f32::max)
+    }
+
+    #[test]
+    fn following_the_terrain_raises_the_feet_on_a_step_and_slows_the_swings() {
+        let follow = TrotParams { follow_terrain: true, ..TrotParams::default() };
+        // Flat ground: the same targets as without.
+        let (a, b) = (feet_over(TrotParams::default(), |_| 0.0, 50), feet_over(follow, |_| 0.0, 50));
+        for (fa, fb) in a.iter().zip(&b) {
+            for i in 0..NUM_FEET {
+                assert!((fa[i] - fb[i]).length() < 1e-4, "{fa:?} {fb:?}");
+            }
+        }
+        // A 0.15 m step under the front feet (x > 0.05 m of the base), not the hind ones: once each foot has
+        // swung, the front feet stand 0.075 m higher relative to the hips than the mean, the hind ones as
+        // much lower (the lowest target of each over the last 0.4 s: a stance).
+        let step = |x: f32| if x > 0.05 { 0.15 } else { 0.0 };
+        let lowest =
+            |f: &[[Vec3; NUM_FEET]], i: usize| f[f.len() - 20..].iter().map(|p| p[i].z).fold(f32::MAX, f32::min);
+        let (plain, followed) = (feet_over(TrotParams::default(), step, 60), feet_over(follow, step, 60));
+        for (i, want) in [(0, 0.075), (1, 0.075), (2, -0.075), (3, -0.075)] {
+            let got = lowest(&followed, i) - lowest(&plain, i);
+            assert!((got - want).abs() < 0.01, "foot {i}: {got:+.3} m, want {want:+.3}");
+        }
+        // ... and the gait slows near the step: fewer swings of the front-left foot in 1.2 s (a swing: its target
+        // leaves the lowest height it stands at).
+        let swings = |f: &[[Vec3; NUM_FEET]]| {
+            let low = f.iter().map(|p| p[0].z).fold(f32::MAX, f32::min);
+            f.windows(2).filter(|w| w[0][0].z < low + 1e-3 && w[1][0].z > low + 1e-3).count()
+        };
+        let (n_plain, n_follow) = (swings(&plain), swings(&followed));
+        assert!(n_follow < n_plain, "{n_follow} swings following the terrain, {n_plain} without");
     }
 
     #[test]
