@@ -176,23 +176,25 @@ fn passage<T: VelocityTracker + Clone>(
         fell[i] |= fallen(w, i);
         failed[i] |= fails(w, i);
     });
-    let mut out = Passage::default();
-    let share = 1.0 / n as f32;
+    // Counts per outcome: passed, fell, failed, short of it, on it.
+    let mut count = [0usize; 5];
     for i in 0..n {
         let x = w.state(i).world_from_base.translation.x;
         let slot = if fell[i] {
-            &mut out.fell
+            1
         } else if failed[i] {
-            &mut out.failed
+            2
         } else if x > pass_x_m {
-            &mut out.passed
+            0
         } else if x < near_x_m {
-            &mut out.short_of_it
+            3
         } else {
-            &mut out.on_it
+            4
         };
-        *slot += share;
+        count[slot] += 1;
     }
+    let share = |k: usize| count[k] as f32 / n as f32;
+    let out = Passage { passed: share(0), fell: share(1), failed: share(2), short_of_it: share(3), on_it: share(4) };
     out
 }
 
