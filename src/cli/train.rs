@@ -61,6 +61,10 @@ pub struct TrainRecord {
     /// Which stage of how many this was, when the config has further stages.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stage: Option<[usize; 2]>,
+    /// Every robot's box level of the obstacle curriculum at the checkpoint, so that `--resume` goes on from
+    /// them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curriculum_levels: Vec<usize>,
 }
 
 /// A candle error as one line (candle appends a backtrace to some messages).
@@ -173,6 +177,7 @@ fn train_stage(
         history: Vec::new(),
         init: None,
         stage,
+        curriculum_levels: Vec::new(),
     };
     if let Some(init) = init {
         let theirs = load_trained(&mut ac, init, env.obs_dim, "--init")?;
@@ -192,6 +197,10 @@ fn train_stage(
         adam = Adam::load(&adam_path, cfg.ppo.learning_rate, record.adam_step)
             .map_err(brief)
             .with_context(|| format!("--resume: {}", adam_path.display()))?;
+        if !record.curriculum_levels.is_empty() {
+            env.set_levels(&record.curriculum_levels)
+                .with_context(|| format!("--resume: {} (another envs?)", side(out, ".json").display()))?;
+        }
         eprintln!("resuming {} at iteration {}", out.display(), record.iterations_done);
     }
     let hm = &setup.sim_cfg.heightmap;
@@ -237,6 +246,7 @@ fn train_stage(
         record.iterations_done = it + 1;
         record.adam_step = adam.step;
         record.wall_s = wall_before + t0.elapsed().as_secs_f64();
+        record.curriculum_levels = if cfg.curriculum.obstacle_probability > 0.0 { env.levels() } else { Vec::new() };
         if record.iterations_done.is_multiple_of(cfg.checkpoint_every.max(1))
             || record.iterations_done == cfg.iterations
         {

@@ -183,8 +183,25 @@ impl TrackerEnv {
 
     /// The mean box level of the curriculum (0 when it is off).
     pub fn mean_level(&self) -> f32 {
-        let levels: Vec<usize> = self.worlds.iter().flat_map(|w| w.robots.iter().map(|r| r.level)).collect();
+        let levels = self.levels();
         levels.iter().sum::<usize>() as f32 / levels.len().max(1) as f32
+    }
+
+    /// Every robot's box level of the curriculum, in order (what a checkpoint keeps).
+    pub fn levels(&self) -> Vec<usize> {
+        self.worlds.iter().flat_map(|w| w.robots.iter().map(|r| r.level)).collect()
+    }
+
+    /// Restores the robots' levels from [`Self::levels`] of an environment of as many robots, clipped to this
+    /// curriculum's levels; they take effect at each robot's next episode.
+    pub fn set_levels(&mut self, levels: &[usize]) -> anyhow::Result<()> {
+        let n: usize = self.worlds.iter().map(|w| w.robots.len()).sum();
+        anyhow::ensure!(levels.len() == n, "{} curriculum levels for {n} robots", levels.len());
+        let top = self.cfg.curriculum.box_heights_m.len().saturating_sub(1);
+        for (r, l) in self.worlds.iter_mut().flat_map(|w| w.robots.iter_mut()).zip(levels) {
+            r.level = (*l).min(top);
+        }
+        Ok(())
     }
 
     fn observe_all(&mut self) -> Vec<f32> {

@@ -135,7 +135,7 @@ fn train_then_eval_a_policy() {
     let record = |name: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
     };
-    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\"]}]";
+    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
     let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2", "--tset", stages];
     args.extend(small);
     let o = lure(&args);
@@ -148,8 +148,11 @@ fn train_then_eval_a_policy() {
     assert_eq!(second["iterations_done"], 1);
     assert_eq!(second["config"]["ppo"]["learning_rate"], 0.0001);
     assert!(second["init"]["file"].as_str().unwrap().ends_with("p.stage1.safetensors"), "{second}");
+    // With the obstacle curriculum on, the checkpoint keeps every robot's level (stage 1 had it off).
+    assert_eq!(second["curriculum_levels"].as_array().map(Vec::len), Some(4), "{second}");
+    assert!(first.get("curriculum_levels").is_none(), "{first}");
     // Resuming a longer run: stage 1 goes on to 3 iterations, stage 2 to 2.
-    let stages = "stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\"]}]";
+    let stages = "stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
     let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--tset", stages, "--resume"];
     args.extend(small);
     let o = lure(&args);

@@ -90,3 +90,22 @@ fn checkpoints_round_trip_and_bad_ones_are_clear_errors() {
     let e = b.varmap.load(dir.path().join("none.safetensors")).unwrap_err().to_string();
     assert!(!e.is_empty());
 }
+
+/// The obstacle curriculum's levels are what a checkpoint keeps and `--resume` restores.
+#[test]
+fn curriculum_levels_round_trip_and_are_clipped() {
+    let d = defaults(&[], &[]);
+    let cfg = TrackerTrainConfig {
+        envs: 4,
+        curriculum: lure::config::CurriculumConfig { obstacle_probability: 1.0, ..Default::default() },
+        ..tiny()
+    };
+    let mut env = TrackerEnv::new(&cfg, &d.sim, &d.robot, d.model.clone()).unwrap();
+    assert_eq!(env.levels(), vec![0; 4]);
+    env.set_levels(&[1, 3, 0, 99]).unwrap();
+    let top = cfg.curriculum.box_heights_m.len() - 1;
+    assert_eq!(env.levels(), vec![1, 3, 0, top]);
+    assert!((env.mean_level() - (4 + top) as f32 / 4.0).abs() < 1e-6);
+    let err = env.set_levels(&[1, 2]).unwrap_err().to_string();
+    assert!(err.contains("2 curriculum levels for 4 robots"), "{err}");
+}
