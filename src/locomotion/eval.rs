@@ -194,8 +194,7 @@ fn passage<T: VelocityTracker + Clone>(
         count[slot] += 1;
     }
     let share = |k: usize| count[k] as f32 / n as f32;
-    let out = Passage { passed: share(0), fell: share(1), failed: share(2), short_of_it: share(3), on_it: share(4) };
-    out
+    Passage { passed: share(0), fell: share(1), failed: share(2), short_of_it: share(3), on_it: share(4) }
 }
 
 fn standing_start(setup: &EvalSetup, x: f32, y: f32) -> Pose {
