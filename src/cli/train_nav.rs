@@ -50,14 +50,19 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         } else {
             String::new()
         };
+        // GAIL does not roll out the held-out episodes: no on-policy loss to show.
+        let on_policy = if r.on_policy_val_loss.is_finite() {
+            format!(", {:.4} m^2 (on-policy)", r.on_policy_val_loss)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations), {:.4} m^2 (on-policy){held}, {:.0} s",
+            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s",
             r.round,
             cfg.dagger_iterations.max(1),
             r.rows,
             r.train_loss,
             r.val_loss,
-            r.on_policy_val_loss,
             r.wall_s
         );
     })?;
