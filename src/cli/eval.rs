@@ -73,25 +73,19 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
             )
         }
         (None, TrackerKind::Trot) => {
-            let mut params = TrotParams::for_sim(&setup.sim_cfg);
-            for set in &a.tracker_sets {
-                // The trot controller has two of the run-time options: its terrain-aware swing and stance.
-                let bad = || {
-                    anyhow::anyhow!(
-                        "--tracker-set `{set}`: the trot controller takes prior_terrain_margin_m=M (m, in [0, 0.5)) and \
-                     prior_follow_terrain=true|false"
-                    )
-                };
-                let (key, value) = set.split_once('=').ok_or_else(bad)?;
-                match key.trim() {
-                    "prior_terrain_margin_m" => {
-                        params.terrain_margin_m =
-                            value.trim().parse().ok().filter(|m| (0.0..0.5).contains(m)).ok_or_else(bad)?
-                    }
-                    "prior_follow_terrain" => params.follow_terrain = value.trim().parse().map_err(|_| bad())?,
-                    _ => return Err(bad()),
-                }
+            // The trot controller takes the prior's run-time options (its terrain-aware swing and stance),
+            // applied and checked as on a learned tracker's record.
+            if let Some(set) = a.tracker_sets.iter().find(|s| s.trim_start().starts_with("yaw_rate_integral")) {
+                anyhow::bail!(
+                    "--tracker-set `{set}`: the trot controller has no yaw-rate integral (a learned tracker's)"
+                );
             }
+            let cfg = crate::locomotion::policy::with_run_time_sets(
+                &crate::config::TrackerTrainConfig::default(),
+                "--tracker-set",
+                &a.tracker_sets,
+            )?;
+            let params = TrotParams::prior(&cfg, &setup.sim_cfg);
             evaluate(&es, &TrotController::new(&setup.model, params))
         }
     };

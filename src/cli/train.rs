@@ -246,10 +246,11 @@ fn train_stage(
         record.iterations_done = it + 1;
         record.adam_step = adam.step;
         record.wall_s = wall_before + t0.elapsed().as_secs_f64();
-        record.curriculum_levels = if cfg.curriculum.obstacle_probability > 0.0 { env.levels() } else { Vec::new() };
         if record.iterations_done.is_multiple_of(cfg.checkpoint_every.max(1))
             || record.iterations_done == cfg.iterations
         {
+            record.curriculum_levels =
+                if cfg.curriculum.obstacle_probability > 0.0 { env.levels() } else { Vec::new() };
             save(out, &ac, &adam, &record)?;
         }
     }

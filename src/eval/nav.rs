@@ -100,6 +100,10 @@ pub fn evaluate(
             };
             let out = rollout(rs, &ep, driver, &opt)?;
             let reference = ep.success_reference();
+            let plot_dir = plots.map(|d| d.join(&ep.scenario));
+            if let Some(dir) = &plot_dir {
+                std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            }
             let mut per_robot = Vec::with_capacity(robots);
             for (robot, (traj, touched)) in out.trajectories.iter().zip(&out.touched_obstacle).enumerate() {
                 let verdict = success(&ep.scenario, &ep.obstacles, &reference, traj, *touched);
@@ -111,7 +115,7 @@ pub fn evaluate(
                     d += e;
                     d2 += e * e;
                 }
-                if let Some(dir) = plots {
+                if let Some(dir) = &plot_dir {
                     let title = format!("{} ({}), terrain x{scale}, robot {robot}", name, ep.scenario);
                     let picture = RunPicture {
                         title: &title,
@@ -121,8 +125,6 @@ pub fn evaluate(
                         reference: &reference,
                         path: traj,
                     };
-                    let dir = dir.join(&ep.scenario);
-                    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
                     let path = dir.join(format!("{}-x{scale}-r{robot}.svg", file_stem(name)));
                     std::fs::write(&path, run_plot::svg(&picture))
                         .with_context(|| format!("writing {}", path.display()))?;

@@ -72,6 +72,15 @@ impl TrotParams {
             ..Self::default()
         }
     }
+
+    /// The gait prior's parameters as a tracker training config `cfg` sets them (its terrain options).
+    pub fn prior(cfg: &crate::config::TrackerTrainConfig, sim: &crate::config::SimConfig) -> Self {
+        Self {
+            terrain_margin_m: cfg.prior_terrain_margin_m,
+            follow_terrain: cfg.prior_follow_terrain,
+            ..Self::for_sim(sim)
+        }
+    }
 }
 
 /// One leg's geometry, from the robot model.
@@ -158,14 +167,7 @@ impl TrotController {
     ) -> Option<Self> {
         match cfg.gait_prior {
             crate::config::GaitPrior::None => None,
-            crate::config::GaitPrior::Trot => Some(Self::new(
-                model,
-                TrotParams {
-                    terrain_margin_m: cfg.prior_terrain_margin_m,
-                    follow_terrain: cfg.prior_follow_terrain,
-                    ..TrotParams::for_sim(sim)
-                },
-            )),
+            crate::config::GaitPrior::Trot => Some(Self::new(model, TrotParams::prior(cfg, sim))),
         }
     }
 
