@@ -35,11 +35,19 @@ pub struct NavEvalArgs {
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
-    let ctx = NavContext::load(&a.input)?;
+    let mut ctx = NavContext::load(&a.input)?;
+    let expert = a.policy.as_os_str() == "expert";
+    let policy = if expert {
+        None
+    } else {
+        // The robot-state inputs are the policy's own (the config's need not match them); the encoder and
+        // the map must be this data's and config's.
+        let theirs = NavPolicy::read_meta(&a.policy)?.layout;
+        ctx.layout = ctx.layout.with_state_inputs_of(&theirs);
+        Some(NavPolicy::load(&a.policy, &ctx.layout)?)
+    };
     let cfg = &ctx.cfg;
     let (train_eps, held) = ctx.split();
-    let expert = a.policy.as_os_str() == "expert";
-    let policy = if expert { None } else { Some(NavPolicy::load(&a.policy, &ctx.layout)?) };
     let method = policy.as_ref().map_or("expert".to_string(), |p| p.meta.method.clone());
     let rs = ctx.rollout_setup();
     let robots = a.robots.unwrap_or(cfg.eval_robots);

@@ -8,7 +8,7 @@ use crate::interaction::paraphrase::Paraphrases;
 use crate::interaction::text::{CachedEncoder, EncoderSpec};
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::policy::{TrackerChoice, tracker_factory};
-use crate::nav::policy::NavLayout;
+use crate::nav::policy::{NavLayout, StateInputs};
 use crate::nav::rollout::RolloutSetup;
 use crate::nav::train::EpisodeRef;
 use crate::scene::Scene;
@@ -157,8 +157,12 @@ impl NavContext {
         let scenes = load_scenes(&a.data, &a.subjects)?;
         let texts = texts(&scenes, &a.encoder)?;
         let g = &setup.sim_cfg.obstacle_map;
-        let layout =
-            NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, cfg.previous_goal, cfg.command_clock);
+        let inputs = StateInputs {
+            velocity: cfg.velocity_input,
+            previous_goal: cfg.previous_goal,
+            command_clock: cfg.command_clock,
+        };
+        let layout = NavLayout::new(texts.identity.clone(), texts.dim, g.nx, g.ny, inputs);
         let tracker: TrackerMaker =
             Box::new(tracker_factory(&a.tracker, &a.tracker_sets, &setup.sim_cfg, &setup.model));
         Ok(Self { setup, cfg, planner, scenes, texts, layout, tracker })

@@ -11,6 +11,9 @@ pub struct NavConfig {
     pub seed: u64,
     /// Hidden layers of the policy MLP. Default [256, 128].
     pub hidden: Vec<usize>,
+    /// The policy reads the robot's base velocity (x, y, in its gravity-aligned frame) and yaw rate.
+    /// Default true.
+    pub velocity_input: bool,
     /// The policy also reads the goal it sent one step before (in the current robot frame): a memory of its
     /// progress. Default false: on the default data set LURE fell from 0.567 to 0.325 success with it (the
     /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
@@ -58,6 +61,9 @@ pub struct NavConfig {
     pub batch: usize,
     /// Adam learning rate. Default 1e-3.
     pub learning_rate: f64,
+    /// Within each round's fitting the learning rate falls linearly, minibatch by minibatch, from
+    /// `learning_rate` to this fraction of it (1: constant). Default 1.
+    pub lr_final_fraction: f64,
     /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 200000.
     pub max_rows: usize,
     /// A rollout ends after this many times its episode's length. Default 2.
@@ -95,6 +101,7 @@ impl Default for NavConfig {
         Self {
             seed: 1,
             hidden: vec![256, 128],
+            velocity_input: true,
             previous_goal: false,
             command_clock: false,
             normalize_inputs: true,
@@ -113,6 +120,7 @@ impl Default for NavConfig {
             epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
+            lr_final_fraction: 1.0,
             max_rows: 200_000,
             time_limit_factor: 2.0,
             push_max_mps: 0.5,
@@ -160,6 +168,9 @@ impl ConfigFile for NavConfig {
         }
         if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
             return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");
+        }
+        if !(self.lr_final_fraction > 0.0 && self.lr_final_fraction <= 1.0) {
+            return bad("lr_final_fraction", "expected a fraction in (0, 1]");
         }
         if !(self.gail_goal_bound_weight >= 0.0) {
             return bad("gail_goal_bound_weight", "expected a weight >= 0");

@@ -163,11 +163,16 @@ pub fn fit(
     data: &Dataset,
     epochs: usize,
     batch: usize,
+    lr_final_fraction: f64,
     rng: &mut Rng,
 ) -> anyhow::Result<f32> {
     let vs = crate::nn::sorted_vars(&p.varmap)?;
     let dev = Device::Cpu;
     let mut last = 0.0;
+    // The learning rate falls linearly from adam.lr to lr_final_fraction of it over the fit's minibatches.
+    let base_lr = adam.lr;
+    let total = epochs * data.len().div_ceil(batch.max(1));
+    let mut done = 0usize;
     for _ in 0..epochs {
         let mut idx: Vec<usize> = (0..data.len()).collect();
         for k in (1..idx.len()).rev() {
@@ -189,7 +194,12 @@ pub fn fit(
             let gs: Vec<Option<Tensor>> = vs.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
             let v = l.to_scalar::<f32>()?;
             anyhow::ensure!(v.is_finite(), "nav training: the loss is not finite (NaN)");
-            adam.apply(&vs, &gs, 1.0)?;
+            let along = if total > 1 { done as f64 / (total - 1) as f64 } else { 0.0 };
+            adam.lr = base_lr * (1.0 - (1.0 - lr_final_fraction) * along);
+            done += 1;
+            let applied = adam.apply(&vs, &gs, 1.0);
+            adam.lr = base_lr;
+            applied?;
             sum += v;
             count += 1;
         }
@@ -221,5 +231,31 @@ mod tests {
         assert!(e.contains("rows of 4 inputs") && e.contains("d.safetensors"), "{e}");
         Dataset::new(3).save(&p).unwrap();
         assert!(Dataset::load(&p, 3).unwrap().is_empty());
+    }
+
+    #[test]
+    fn fitting_learns_with_a_falling_learning_rate_and_leaves_the_optimiser_s_rate() {
+        use crate::nav::policy::{NavLayout, StateInputs};
+        let inputs = StateInputs { velocity: true, previous_goal: false, command_clock: false };
+        let layout = NavLayout::new("test-encoder v1".into(), 4, 3, 2, inputs);
+        let mut data = Dataset::new(layout.input_dim());
+        let mut rng = Rng::seed(3);
+        for _ in 0..512 {
+            let row: Vec<f32> = (0..layout.input_dim()).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let label = [0.8 * row[0] - 0.3 * row[5], 0.5 * row[2]];
+            data.push(&row, label);
+        }
+        let mut fitted = Vec::new();
+        for fraction in [1.0, 0.05] {
+            let p = NavPolicy::new(layout.clone(), &[16], "dagger", 1).unwrap();
+            let before = loss(&p, &data).unwrap();
+            let mut adam = Adam::new(3e-3);
+            fit(&p, &mut adam, &data, 20, 64, fraction, &mut Rng::seed(9)).unwrap();
+            let after = loss(&p, &data).unwrap();
+            assert!(after < 0.5 * before, "fraction {fraction}: loss {before} -> {after}");
+            assert_eq!(adam.lr, 3e-3, "the schedule must leave the optimiser's own rate");
+            fitted.push(p.predict(&data.rows[..layout.input_dim()], 1).unwrap()[0]);
+        }
+        assert_ne!(fitted[0], fitted[1], "a falling rate must change the fit");
     }
 }

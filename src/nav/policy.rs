@@ -22,9 +22,12 @@ pub struct NavLayout {
     pub encoder: String,
     pub map_nx: usize,
     pub map_ny: usize,
-    /// Base velocity (x, y) in the gravity-aligned frame and yaw rate; then, with `previous_goal`, the goal
-    /// the robot was sent to one step before, in the current frame (the policy's memory).
+    /// With `velocity`, the base velocity (x, y) in the gravity-aligned frame and the yaw rate; then, with
+    /// `previous_goal`, the goal the robot was sent to one step before, in the current frame (the policy's
+    /// memory).
     pub state_dim: usize,
+    #[serde(default = "yes")]
+    pub velocity: bool,
     #[serde(default)]
     pub previous_goal: bool,
     /// Then, with `command_clock`, the seconds since the verbal command in force was given / 10 (at most 2).
@@ -32,20 +35,49 @@ pub struct NavLayout {
     pub command_clock: bool,
 }
 
+fn yes() -> bool {
+    true
+}
+
 /// Velocity (x, y) and yaw rate.
 pub const STATE_DIM: usize = 3;
 
+/// Which robot-state inputs the policy reads (`configs/nav.toml`: `velocity_input`, `previous_goal`,
+/// `command_clock`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateInputs {
+    pub velocity: bool,
+    pub previous_goal: bool,
+    pub command_clock: bool,
+}
+
 impl NavLayout {
-    pub fn new(
-        encoder: String,
-        text_dim: usize,
-        map_nx: usize,
-        map_ny: usize,
-        previous_goal: bool,
-        command_clock: bool,
-    ) -> Self {
-        let state_dim = STATE_DIM + 2 * usize::from(previous_goal) + usize::from(command_clock);
-        Self { gesture_dim: GESTURE_DIM, text_dim, encoder, map_nx, map_ny, state_dim, previous_goal, command_clock }
+    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize, state: StateInputs) -> Self {
+        let StateInputs { velocity, previous_goal, command_clock } = state;
+        let state_dim = STATE_DIM * usize::from(velocity) + 2 * usize::from(previous_goal) + usize::from(command_clock);
+        Self {
+            gesture_dim: GESTURE_DIM,
+            text_dim,
+            encoder,
+            map_nx,
+            map_ny,
+            state_dim,
+            velocity,
+            previous_goal,
+            command_clock,
+        }
+    }
+
+    /// This layout with the robot-state inputs (velocity, last goal, command clock) of `other`: what a
+    /// policy reads of the robot is its own choice, the encoder and the map are the data's.
+    pub fn with_state_inputs_of(&self, other: &NavLayout) -> NavLayout {
+        NavLayout {
+            state_dim: other.state_dim,
+            velocity: other.velocity,
+            previous_goal: other.previous_goal,
+            command_clock: other.command_clock,
+            ..self.clone()
+        }
     }
 
     pub fn input_dim(&self) -> usize {
@@ -61,6 +93,7 @@ impl NavLayout {
             .or_else(|| f("map_nx", self.map_nx.to_string(), other.map_nx.to_string()))
             .or_else(|| f("map_ny", self.map_ny.to_string(), other.map_ny.to_string()))
             .or_else(|| f("state_dim", self.state_dim.to_string(), other.state_dim.to_string()))
+            .or_else(|| f("velocity", self.velocity.to_string(), other.velocity.to_string()))
             .or_else(|| f("previous_goal", self.previous_goal.to_string(), other.previous_goal.to_string()))
             .or_else(|| f("command_clock", self.command_clock.to_string(), other.command_clock.to_string()))
     }
@@ -99,9 +132,11 @@ pub fn input_row(
     out.extend(text.iter().copied().chain(std::iter::repeat(0.0)).take(layout.text_dim));
     let cells = layout.map_nx * layout.map_ny;
     out.extend(obstacle_map.iter().map(|c| f32::from(*c)).chain(std::iter::repeat(0.0)).take(cells));
-    let heading = crate::geom::yaw_frame(world_from_base).rotation;
-    let v = heading.inverse() * linvel_world;
-    out.extend_from_slice(&[v.x, v.y, yaw_rate]);
+    if layout.velocity {
+        let heading = crate::geom::yaw_frame(world_from_base).rotation;
+        let v = heading.inverse() * linvel_world;
+        out.extend_from_slice(&[v.x, v.y, yaw_rate]);
+    }
     if layout.previous_goal {
         let g = previous_goal_world
             .map_or(Vec3::ZERO, |g| crate::geom::yaw_frame(world_from_base).inverse().transform_point(g));
@@ -240,13 +275,19 @@ impl NavPolicy {
     }
 
     /// Loads a policy, refusing one whose inputs differ from `expected` (naming the field).
-    pub fn load(path: &Path, expected: &NavLayout) -> anyhow::Result<Self> {
+    /// The description saved beside the policy at `path` (`FILE.json`).
+    pub fn read_meta(path: &Path) -> anyhow::Result<NavMeta> {
         let json = side(path);
         let text = std::fs::read_to_string(&json)
             .with_context(|| format!("nav policy {}: reading its description {}", path.display(), json.display()))?;
-        let meta: NavMeta = serde_json::from_str(&text).with_context(|| {
+        serde_json::from_str(&text).with_context(|| {
             format!("nav policy {}: {} is not a nav policy description", path.display(), json.display())
-        })?;
+        })
+    }
+
+    pub fn load(path: &Path, expected: &NavLayout) -> anyhow::Result<Self> {
+        let json = side(path);
+        let meta = Self::read_meta(path)?;
         if let Some((field, theirs, ours)) = meta.layout.mismatch(expected) {
             anyhow::bail!(
                 "nav policy {} was trained on other inputs: layout.{field} is `{theirs}` there, `{ours}` here",
@@ -268,7 +309,13 @@ mod tests {
     use super::*;
 
     fn layout() -> NavLayout {
-        NavLayout::new("test-encoder v1".into(), 8, 5, 4, true, true)
+        NavLayout::new(
+            "test-encoder v1".into(),
+            8,
+            5,
+            4,
+            StateInputs { velocity: true, previous_goal: true, command_clock: true },
+        )
     }
 
     #[test]
@@ -302,6 +349,30 @@ mod tests {
         assert!((s[3] - 2.0).abs() < 1e-5 && s[4].abs() < 1e-5, "{s:?}");
         // 25 s since the command, / 10, at most 2.
         assert_eq!(s[5], 2.0);
+        // Without the velocity input the state is the last goal and the clock alone.
+        let l = NavLayout::new(
+            "test-encoder v1".into(),
+            8,
+            5,
+            4,
+            StateInputs { velocity: false, previous_goal: true, command_clock: true },
+        );
+        input_row(
+            &l,
+            None,
+            None,
+            &[1.0; 8],
+            &[1u8; 20],
+            &pose,
+            Vec3::new(0.0, 0.5, 0.0),
+            0.2,
+            25.0,
+            last_goal,
+            &mut out,
+        );
+        assert_eq!((l.state_dim, out.len()), (3, l.input_dim()));
+        let s = &out[46..];
+        assert!((s[0] - 2.0).abs() < 1e-5 && s[1].abs() < 1e-5 && s[2] == 2.0, "{s:?}");
     }
 
     #[test]
@@ -360,6 +431,19 @@ mod tests {
         other.map_nx = 21;
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
         assert!(e.contains("layout.map_nx"), "{e}");
+        let mut other = layout();
+        other.velocity = false;
+        let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
+        assert!(e.contains("layout.velocity"), "{e}");
+        // The robot-state inputs can be taken from the file (what `lure eval nav` does); the encoder cannot.
+        let plain = StateInputs { velocity: false, previous_goal: false, command_clock: false };
+        let mine = NavLayout::new("test-encoder v1".into(), 8, 5, 4, plain);
+        let adopted = mine.with_state_inputs_of(&NavPolicy::read_meta(&path).unwrap().layout);
+        assert_eq!(adopted, layout());
+        NavPolicy::load(&path, &adopted).unwrap();
+        let mut foreign = mine.clone();
+        foreign.encoder = "e5-base".into();
+        assert!(NavPolicy::load(&path, &foreign.with_state_inputs_of(&layout())).is_err());
         let e = NavPolicy::load(&dir.path().join("missing.safetensors"), &layout()).err().unwrap();
         assert!(format!("{e:#}").contains("missing.safetensors.json"), "{e:#}");
     }

@@ -360,7 +360,7 @@ pub fn train(
             data.extend(got.data);
             data.cap(cfg.max_rows, &mut rng);
         }
-        let train_loss = fit(&policy, &mut adam, &data, cfg.epochs, cfg.batch, &mut rng)?;
+        let train_loss = fit(&policy, &mut adam, &data, cfg.epochs, cfg.batch, cfg.lr_final_fraction, &mut rng)?;
         let r = Round {
             round: round + 1,
             rows: data.len(),
