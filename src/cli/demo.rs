@@ -19,6 +19,9 @@ pub struct Args {
     /// DAgger rounds.
     #[arg(long, default_value_t = 3)]
     pub rounds: usize,
+    /// Robots per training episode in a DAgger round (configs/nav.toml: 4).
+    #[arg(long, default_value_t = 2)]
+    pub train_robots: usize,
     /// Robots per episode and scale in the evaluation.
     #[arg(long, default_value_t = 2)]
     pub robots: usize,
@@ -54,6 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         &sessions,
     ])?;
     let rounds = format!("dagger_iterations={}", a.rounds);
+    let train_robots = format!("robots_per_episode={}", a.train_robots);
     let robots = a.robots.to_string();
     let mut tracker: Vec<&str> = Vec::new();
     if let Some(t) = &a.tracker {
@@ -61,8 +65,20 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     for method in ["bc", "gail", "dagger", "lure"] {
         let policy = format!("{out}/policies/{method}.safetensors");
-        let mut args =
-            vec!["train", "nav", "--method", method, "--data", &sessions, "--out", &policy, "--nset", &rounds];
+        let mut args = vec![
+            "train",
+            "nav",
+            "--method",
+            method,
+            "--data",
+            &sessions,
+            "--out",
+            &policy,
+            "--nset",
+            &rounds,
+            "--nset",
+            &train_robots,
+        ];
         args.extend(&tracker);
         step(&args)?;
         let report = format!("{out}/report");

@@ -48,12 +48,12 @@ pub struct NavConfig {
     pub gesture_noise_m: f32,
     /// Each of gesture and speech dropped with this probability per episode (the ablation). Default 0.
     pub modality_dropout: f32,
-    /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 5.
+    /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 8.
     pub dagger_iterations: usize,
     /// DAgger's mixture: in round k the expert drives each step with probability dagger_beta^k (0: the
     /// policy alone). Default 0.5.
     pub dagger_beta: f32,
-    /// Robots per training episode in a DAgger round. Default 2.
+    /// Robots per training episode in a DAgger round. Default 4.
     pub robots_per_episode: usize,
     /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 6.
     pub epochs: usize,
@@ -64,7 +64,7 @@ pub struct NavConfig {
     /// Within each round's fitting the learning rate falls linearly, minibatch by minibatch, from
     /// `learning_rate` to this fraction of it (1: constant). Default 1.
     pub lr_final_fraction: f64,
-    /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 200000.
+    /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 600000.
     pub max_rows: usize,
     /// A rollout ends after this many times its episode's length. Default 2.
     pub time_limit_factor: f32,
@@ -114,14 +114,14 @@ impl Default for NavConfig {
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
-            dagger_iterations: 5,
+            dagger_iterations: 8,
             dagger_beta: 0.5,
-            robots_per_episode: 2,
+            robots_per_episode: 4,
             epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
             lr_final_fraction: 1.0,
-            max_rows: 200_000,
+            max_rows: 600_000,
             time_limit_factor: 2.0,
             push_max_mps: 0.5,
             push_interval_s: 3.0,

@@ -38,7 +38,16 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let data = sessions(dir.path());
     let lure_p = dir.path().join("lure.safetensors");
     let bc_p = dir.path().join("bc.safetensors");
-    let small = ["--nset", "dagger_iterations=3", "--nset", "epochs=30", "--nset", "hidden=[64]"];
+    let small = [
+        "--nset",
+        "dagger_iterations=3",
+        "--nset",
+        "epochs=30",
+        "--nset",
+        "hidden=[64]",
+        "--nset",
+        "robots_per_episode=2",
+    ];
     let mut args = vec!["train", "nav", "--method", "lure", "--data", &data, "--out", lure_p.to_str().unwrap()];
     args.extend(small);
     let err = ok(&lure(&args));
@@ -62,6 +71,7 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let gail_p = dir.path().join("gail.safetensors");
     let mut args = vec!["train", "nav", "--method", "gail", "--data", &data, "--out", gail_p.to_str().unwrap()];
     args.extend(["--nset", "dagger_iterations=5", "--nset", "epochs=30", "--nset", "hidden=[64]"]);
+    args.extend(["--nset", "robots_per_episode=2"]);
     ok(&lure(&args));
     let v = val_losses(&gail_p, "val_loss");
     assert_eq!(v.len(), 6, "untrained + 5 rounds: {v:?}");
