@@ -62,7 +62,8 @@ pub struct NavConfig {
     /// Adam learning rate. Default 1e-3.
     pub learning_rate: f64,
     /// Within each round's fitting the learning rate falls linearly, minibatch by minibatch, from
-    /// `learning_rate` to this fraction of it (1: constant). Default 1.
+    /// `learning_rate` to this fraction of it (1: constant). Default 0.1 (seed 1 on the default data: LURE 0.725
+    /// -> 0.865 success, DAgger 0.873 -> 0.915, against a constant rate).
     pub lr_final_fraction: f64,
     /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 600000.
     pub max_rows: usize,
@@ -120,7 +121,7 @@ impl Default for NavConfig {
             epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
-            lr_final_fraction: 1.0,
+            lr_final_fraction: 0.1,
             max_rows: 600_000,
             time_limit_factor: 2.0,
             push_max_mps: 0.5,
