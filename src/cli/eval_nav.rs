@@ -42,9 +42,9 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     } else {
         // The robot-state inputs are the policy's own (the config's need not match them); the encoder and
         // the map must be this data's and config's.
-        let theirs = NavPolicy::read_meta(&a.policy)?.layout;
-        ctx.layout = ctx.layout.with_state_inputs_of(&theirs);
-        Some(NavPolicy::load(&a.policy, &ctx.layout)?)
+        let p = NavPolicy::load_with_own_state_inputs(&a.policy, &ctx.layout)?;
+        ctx.layout = p.meta.layout.clone();
+        Some(p)
     };
     let cfg = &ctx.cfg;
     let (train_eps, held) = ctx.split();

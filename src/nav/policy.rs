@@ -274,7 +274,6 @@ impl NavPolicy {
         Ok(())
     }
 
-    /// Loads a policy, refusing one whose inputs differ from `expected` (naming the field).
     /// The description saved beside the policy at `path` (`FILE.json`).
     pub fn read_meta(path: &Path) -> anyhow::Result<NavMeta> {
         let json = side(path);
@@ -285,10 +284,23 @@ impl NavPolicy {
         })
     }
 
+    /// Loads a policy, refusing one whose inputs differ from `expected` (naming the field).
     pub fn load(path: &Path, expected: &NavLayout) -> anyhow::Result<Self> {
+        Self::load_expecting(path, |_| expected.clone())
+    }
+
+    /// Loads a policy with its own robot-state inputs (velocity, last goal, command clock), refusing one
+    /// whose encoder or map differ from `data`'s (naming the field); its layout is then `p.meta.layout`.
+    pub fn load_with_own_state_inputs(path: &Path, data: &NavLayout) -> anyhow::Result<Self> {
+        Self::load_expecting(path, |theirs| data.with_state_inputs_of(theirs))
+    }
+
+    /// Loads a policy, refusing one whose layout differs from what `expected` makes of the file's own.
+    fn load_expecting(path: &Path, expected: impl FnOnce(&NavLayout) -> NavLayout) -> anyhow::Result<Self> {
         let json = side(path);
         let meta = Self::read_meta(path)?;
-        if let Some((field, theirs, ours)) = meta.layout.mismatch(expected) {
+        let expected = expected(&meta.layout);
+        if let Some((field, theirs, ours)) = meta.layout.mismatch(&expected) {
             anyhow::bail!(
                 "nav policy {} was trained on other inputs: layout.{field} is `{theirs}` there, `{ours}` here",
                 path.display()
@@ -308,25 +320,23 @@ impl NavPolicy {
 mod tests {
     use super::*;
 
-    fn layout() -> NavLayout {
-        NavLayout::new(
-            "test-encoder v1".into(),
-            8,
-            5,
-            4,
-            StateInputs { velocity: true, previous_goal: true, command_clock: true },
-        )
+    fn layout_with(velocity: bool, previous_goal: bool, command_clock: bool) -> NavLayout {
+        NavLayout::new("test-encoder v1".into(), 8, 5, 4, StateInputs { velocity, previous_goal, command_clock })
     }
 
-    #[test]
-    fn input_rows_have_the_layout_and_units() {
-        let l = layout();
-        let mut out = Vec::new();
+    fn layout() -> NavLayout {
+        layout_with(true, true, true)
+    }
+
+    /// The row of a robot at (1, 0) facing +y, moving 0.5 m/s along +y and turning at 0.2 rad/s, its last
+    /// goal at (1, 2), 25 s after the command, with no person, an all-ones text and a full map.
+    fn test_row(l: &NavLayout) -> Vec<f32> {
         let pose =
             Pose::from_parts(Vec3::new(1.0, 0.0, 0.3), crate::geom::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
         let last_goal = Some(Vec3::new(1.0, 2.0, 0.0));
+        let mut out = Vec::new();
         input_row(
-            &l,
+            l,
             None,
             None,
             &[1.0; 8],
@@ -338,6 +348,13 @@ mod tests {
             last_goal,
             &mut out,
         );
+        out
+    }
+
+    #[test]
+    fn input_rows_have_the_layout_and_units() {
+        let l = layout();
+        let out = test_row(&l);
         assert_eq!(out.len(), l.input_dim());
         assert_eq!(&out[..18], &[0.0; 18]);
         assert_eq!(&out[18..26], &[1.0; 8]);
@@ -350,26 +367,8 @@ mod tests {
         // 25 s since the command, / 10, at most 2.
         assert_eq!(s[5], 2.0);
         // Without the velocity input the state is the last goal and the clock alone.
-        let l = NavLayout::new(
-            "test-encoder v1".into(),
-            8,
-            5,
-            4,
-            StateInputs { velocity: false, previous_goal: true, command_clock: true },
-        );
-        input_row(
-            &l,
-            None,
-            None,
-            &[1.0; 8],
-            &[1u8; 20],
-            &pose,
-            Vec3::new(0.0, 0.5, 0.0),
-            0.2,
-            25.0,
-            last_goal,
-            &mut out,
-        );
+        let l = layout_with(false, true, true);
+        let out = test_row(&l);
         assert_eq!((l.state_dim, out.len()), (3, l.input_dim()));
         let s = &out[46..];
         assert!((s[0] - 2.0).abs() < 1e-5 && s[1].abs() < 1e-5 && s[2] == 2.0, "{s:?}");
@@ -436,14 +435,17 @@ mod tests {
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
         assert!(e.contains("layout.velocity"), "{e}");
         // The robot-state inputs can be taken from the file (what `lure eval nav` does); the encoder cannot.
-        let plain = StateInputs { velocity: false, previous_goal: false, command_clock: false };
-        let mine = NavLayout::new("test-encoder v1".into(), 8, 5, 4, plain);
+        let mine = layout_with(false, false, false);
         let adopted = mine.with_state_inputs_of(&NavPolicy::read_meta(&path).unwrap().layout);
         assert_eq!(adopted, layout());
         NavPolicy::load(&path, &adopted).unwrap();
         let mut foreign = mine.clone();
         foreign.encoder = "e5-base".into();
         assert!(NavPolicy::load(&path, &foreign.with_state_inputs_of(&layout())).is_err());
+        // ... which `load_with_own_state_inputs` does in one read.
+        assert_eq!(NavPolicy::load_with_own_state_inputs(&path, &mine).unwrap().meta.layout, layout());
+        let e = NavPolicy::load_with_own_state_inputs(&path, &foreign).err().unwrap().to_string();
+        assert!(e.contains("layout.encoder"), "{e}");
         let e = NavPolicy::load(&dir.path().join("missing.safetensors"), &layout()).err().unwrap();
         assert!(format!("{e:#}").contains("missing.safetensors.json"), "{e:#}");
     }
