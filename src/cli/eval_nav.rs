@@ -101,6 +101,10 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
                 "  {k:<12} {:>8.3} {:>10.3} {:>10.3} {:>6}   {:>17}{by}",
                 v.success_rate, v.navigation_error_m, v.navigation_mse_m2, v.runs, ""
             );
+            if !v.failure_kinds.is_empty() {
+                let kinds: Vec<String> = v.failure_kinds.iter().map(|(k, n)| format!("{k} {n}")).collect();
+                eprintln!("  {:<12} {} failed: {}", "", v.failures.len(), kinds.join(", "));
+            }
         }
         eprintln!(
             "  {:<12} {:>8.3} {:>10.3} {:>10.3}",

@@ -28,6 +28,8 @@ pub struct ScenarioResult {
     pub navigation_mse_m2: f32,
     /// Success per terrain scale factor (the key: the factor as written in the config).
     pub success_by_scale: BTreeMap<String, f32>,
+    /// Failed runs per failure kind (a run may fail in several ways; keys: `eval::FAILURE_KINDS`).
+    pub failure_kinds: BTreeMap<String, usize>,
     /// Every failed run and why (the criterion's verdict).
     pub failures: Vec<Failure>,
 }
@@ -39,12 +41,15 @@ pub struct Failure {
     pub scale: f32,
     pub robot: usize,
     pub detail: String,
+    /// How it failed (keys: `eval::FAILURE_KINDS`).
+    pub kinds: Vec<String>,
 }
 
 /// One run's outcome.
 struct Run {
     ok: bool,
     detail: String,
+    kinds: Vec<&'static str>,
     error_m: f32,
     error2_m2: f32,
 }
@@ -132,6 +137,7 @@ pub fn evaluate(
                 per_robot.push(Run {
                     ok: verdict.success,
                     detail: verdict.detail,
+                    kinds: verdict.kinds,
                     error_m: (d / n as f64) as f32,
                     error2_m2: (d2 / n as f64) as f32,
                 });
@@ -146,6 +152,7 @@ pub fn evaluate(
         d: f64,
         d2: f64,
         by_scale: BTreeMap<String, (usize, usize)>,
+        kinds: BTreeMap<String, usize>,
         failures: Vec<Failure>,
     }
     let mut by: BTreeMap<String, Sums> = BTreeMap::new();
@@ -161,7 +168,11 @@ pub fn evaluate(
             s.0 += 1;
             s.1 += usize::from(run.ok);
             if !run.ok {
-                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail: run.detail });
+                for kind in &run.kinds {
+                    *e.kinds.entry((*kind).to_string()).or_default() += 1;
+                }
+                let kinds = run.kinds.iter().map(|k| (*k).to_string()).collect();
+                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail: run.detail, kinds });
             }
         }
     }
@@ -181,6 +192,7 @@ pub fn evaluate(
                         .into_iter()
                         .map(|(k, (n, ok))| (k, ok as f32 / n.max(1) as f32))
                         .collect(),
+                    failure_kinds: s.kinds,
                     failures: s.failures,
                 },
             )

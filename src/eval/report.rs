@@ -94,6 +94,7 @@ paper calls it MSE but reports metres); its mean square (m^2) in brackets.\n"
             }
         }
         md.push('\n');
+        failure_table(&mut md, split, &rows);
     }
     let _ = writeln!(md, "{PAPER}\n\n![Fig. 6](fig6.svg)");
     let path = dir.join("report.md");
@@ -101,6 +102,39 @@ paper calls it MSE but reports metres); its mean square (m^2) in brackets.\n"
     let path = dir.join("fig6.svg");
     std::fs::write(&path, svg(&all)).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+/// Why runs failed, per scenario and method: the failed runs out of all and their `failure_kinds` (a run may
+/// fail in several ways), then what each kind that occurs means. Nothing when no run failed.
+fn failure_table(md: &mut String, split: &str, rows: &[(&str, &Value)]) {
+    let mut lines = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for sc in SCENARIOS {
+        for (m, v) in rows {
+            let r = &v["scenarios"][sc];
+            let failed = r["failures"].as_array().map_or(0, Vec::len);
+            let Some(kinds) = r["failure_kinds"].as_object().filter(|_| failed > 0) else { continue };
+            let runs = r["runs"].as_u64().unwrap_or(0);
+            let text: Vec<String> = kinds.iter().map(|(k, n)| format!("{k} {n}")).collect();
+            seen.extend(kinds.keys().cloned());
+            lines.push(format!("| {sc} | {m} | {failed} of {runs} | {} |", text.join(", ")));
+        }
+    }
+    if lines.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "### Why runs failed ({split} episodes)\n\n| scenario | method | failed runs | kinds |\n|---|---|---|---|"
+    );
+    for l in lines {
+        let _ = writeln!(md, "{l}");
+    }
+    md.push('\n');
+    for (k, meaning) in super::FAILURE_KINDS.iter().filter(|(k, _)| seen.contains(*k)) {
+        let _ = writeln!(md, "- `{k}`: {meaning}");
+    }
+    md.push('\n');
 }
 
 /// Two panels of grouped bars (training episodes): success rate and navigation error.

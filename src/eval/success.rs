@@ -18,7 +18,27 @@ use std::borrow::Cow;
 pub struct Outcome {
     pub success: bool,
     pub detail: String,
+    /// On a failure, each way the run failed, as a short key (see [`FAILURE_KINDS`]); empty on a success.
+    pub kinds: Vec<&'static str>,
 }
+
+/// Every failure kind a criterion gives, and what it means: the keys of `failure_kinds` in `lure eval nav`.
+pub const FAILURE_KINDS: [(&str, &str); 14] = [
+    ("end_beyond_1m", "go-there, come-here, follow-me: the final position over 1 m from the reference's"),
+    ("moved_past_stop", "stop: the robot ended over 0.5 m past the stop point"),
+    ("wrong_side", "come-around: passed the box on the side the reference did not take"),
+    ("over_the_box", "come-around: crossed the box's mid-plane within its width"),
+    ("never_passed_box", "come-around: never crossed the box's mid-plane"),
+    ("missed_point_before", "jump-over: over 0.2 m from the point 0.5 m before the box's centre"),
+    ("missed_point_on", "jump-over: over 0.2 m from the box's centre"),
+    ("missed_point_after", "jump-over: over 0.2 m from the point 0.5 m past the box's centre"),
+    ("missed_midpoint", "zigzag: over 0.2 m from a midpoint between consecutive tires"),
+    ("base_over_tire", "zigzag: the base passed over a tire"),
+    ("stepped_on_tire", "zigzag: a foot touched a tire"),
+    ("empty_trajectory", "the run has no trajectory"),
+    ("scene_mismatch", "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)"),
+    ("unknown_scenario", "the scenario has no criterion"),
+];
 
 /// `v` on the ground plane.
 fn xy(v: Vec3) -> Vec3 {
@@ -84,35 +104,42 @@ pub fn success(
     traj: &[Vec3],
     stepped_on_obstacle: bool,
 ) -> Outcome {
-    let out = |success: bool, detail: String| Outcome { success, detail };
+    // The verdict: `kinds` holds a failure's kinds, each with whether it applies (ignored on a success).
+    let out = |success: bool, detail: String, kinds: &[(&'static str, bool)]| Outcome {
+        success,
+        detail,
+        kinds: if success { Vec::new() } else { kinds.iter().filter(|(_, on)| *on).map(|(k, _)| *k).collect() },
+    };
+    let fail = |detail: &str, kind: &'static str| out(false, detail.into(), &[(kind, true)]);
     let (Some(last), Some(ref_last)) = (traj.last(), reference.last()) else {
-        return out(false, "empty trajectory".into());
+        return fail("empty trajectory", "empty_trajectory");
     };
     match scenario {
         "go-there" | "come-here" | "follow-me" => {
             let d = xy(*last).distance(xy(*ref_last));
-            out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"))
+            out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"), &[("end_beyond_1m", true)])
         }
         "stop" => {
             let d = xy(*last).distance(xy(*ref_last));
-            out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"))
+            out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"), &[("moved_past_stop", true)])
         }
         "come-around" => {
-            let Some((c, size, yaw)) = the_box(obstacles) else { return out(false, "no box in the scene".into()) };
+            let Some((c, size, yaw)) = the_box(obstacles) else { return fail("no box in the scene", "scene_mismatch") };
             let Some((ref_y, _)) = crossing(reference, c, yaw) else {
-                return out(false, "the reference never passes the box".into());
+                return fail("the reference never passes the box", "scene_mismatch");
             };
-            let Some((y, _)) = crossing(traj, c, yaw) else { return out(false, "never passed the box".into()) };
+            let Some((y, _)) = crossing(traj, c, yaw) else { return fail("never passed the box", "never_passed_box") };
             let half = 0.5 * size[1];
-            let ok = y.signum() == ref_y.signum() && y.abs() >= half;
+            let (same_side, beside) = (y.signum() == ref_y.signum(), y.abs() >= half);
             let side = |v: f32| if v > 0.0 { "left (+y)" } else { "right (-y)" };
             out(
-                ok,
+                same_side && beside,
                 format!("passed at {y:+.2} m ({}), reference {} of a {:.2} m wide box", side(y), side(ref_y), size[1]),
+                &[("over_the_box", !beside), ("wrong_side", beside && !same_side)],
             )
         }
         "jump-over" => {
-            let Some((c, _, yaw)) = the_box(obstacles) else { return out(false, "no box in the scene".into()) };
+            let Some((c, _, yaw)) = the_box(obstacles) else { return fail("no box in the scene", "scene_mismatch") };
             // Forward: the direction the reference crosses the box in.
             let dir = crossing(reference, c, yaw).map_or(1.0, |(_, d)| d);
             let (s, co) = yaw.sin_cos();
@@ -124,7 +151,15 @@ pub fn success(
                 })
                 .collect();
             let ok = dists.iter().all(|d| *d <= 0.2);
-            out(ok, format!("distances to the points at -0.5, 0, +0.5 m: {dists:.2?} (<= 0.2 m)"))
+            out(
+                ok,
+                format!("distances to the points at -0.5, 0, +0.5 m: {dists:.2?} (<= 0.2 m)"),
+                &[
+                    ("missed_point_before", dists[0] > 0.2),
+                    ("missed_point_on", dists[1] > 0.2),
+                    ("missed_point_after", dists[2] > 0.2),
+                ],
+            )
         }
         "zigzag" => {
             let tires: Vec<(f32, f32, f32)> = obstacles
@@ -137,7 +172,7 @@ pub fn success(
                 })
                 .collect();
             if tires.len() < 2 {
-                return out(false, "fewer than two tires in the scene".into());
+                return fail("fewer than two tires in the scene", "scene_mismatch");
             }
             // Consecutive tires: ordered along the row (its longest extent).
             let mut order = tires.clone();
@@ -156,7 +191,8 @@ pub fn success(
                 .map(|w| closest(traj, Vec3::new(0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1), 0.0)))
                 .collect();
             let over_tire = traj.iter().any(|p| tires.iter().any(|t| (p.x - t.0).hypot(p.y - t.1) < t.2));
-            let ok = dists.iter().all(|d| *d <= 0.2) && !over_tire && !stepped_on_obstacle;
+            let missed = dists.iter().any(|d| *d > 0.2);
+            let ok = !missed && !over_tire && !stepped_on_obstacle;
             out(
                 ok,
                 format!(
@@ -164,9 +200,10 @@ pub fn success(
                     if over_tire { ", base over a tire" } else { "" },
                     if stepped_on_obstacle { ", stepped on a tire" } else { "" }
                 ),
+                &[("missed_midpoint", missed), ("base_over_tire", over_tire), ("stepped_on_tire", stepped_on_obstacle)],
             )
         }
-        other => out(false, format!("unknown scenario `{other}`")),
+        other => out(false, format!("unknown scenario `{other}`"), &[("unknown_scenario", true)]),
     }
 }
 
@@ -188,17 +225,33 @@ mod tests {
     }
 
     #[test]
+    fn every_failure_kind_is_documented_once() {
+        let keys: std::collections::BTreeSet<&str> = FAILURE_KINDS.iter().map(|(k, _)| *k).collect();
+        assert_eq!(keys.len(), FAILURE_KINDS.len());
+        let odd = success("swim", &[], &[Vec3::ZERO], &[Vec3::ZERO], false);
+        assert_eq!(odd.kinds, ["unknown_scenario"]);
+        assert_eq!(success("stop", &[], &[Vec3::ZERO], &[], false).kinds, ["empty_trajectory"]);
+        assert!(keys.contains("unknown_scenario") && keys.contains("empty_trajectory"));
+    }
+
+    #[test]
     fn final_position_within_one_metre() {
         let reference = line([0.0, 0.0], [3.0, 0.0], 10);
         assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10), false).success);
-        assert!(!success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false).success);
+        let short = success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false);
+        assert!(!short.success);
+        assert_eq!(short.kinds, ["end_beyond_1m"]);
+        assert!(success("go-there", &[], &reference, &reference, false).kinds.is_empty());
     }
 
     #[test]
     fn stop_halts_within_half_a_metre() {
         let stop_point = vec![Vec3::new(2.0, 0.0, 0.3)];
         assert!(success("stop", &[], &stop_point, &line([0.0, 0.0], [2.4, 0.0], 10), false).success);
-        assert!(!success("stop", &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).success);
+        assert_eq!(
+            success("stop", &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).kinds,
+            ["moved_past_stop"]
+        );
     }
 
     #[test]
@@ -207,8 +260,11 @@ mod tests {
         let right = [line([0.0, 0.0], [2.0, -0.9], 10), line([2.0, -0.9], [4.0, 0.0], 10)].concat();
         let over = line([0.0, 0.0], [4.0, 0.0], 20);
         assert!(success("come-around", &boxed(), &left, &left, false).success);
-        assert!(!success("come-around", &boxed(), &left, &right, false).success);
-        assert!(!success("come-around", &boxed(), &left, &over, false).success);
+        assert_eq!(success("come-around", &boxed(), &left, &right, false).kinds, ["wrong_side"]);
+        assert_eq!(success("come-around", &boxed(), &left, &over, false).kinds, ["over_the_box"]);
+        let short = line([0.0, 0.0], [1.5, 0.0], 10);
+        assert_eq!(success("come-around", &boxed(), &left, &short, false).kinds, ["never_passed_box"]);
+        assert_eq!(success("come-around", &[], &left, &left, false).kinds, ["scene_mismatch"]);
     }
 
     #[test]
@@ -216,9 +272,12 @@ mod tests {
         let over = line([0.0, 0.1], [4.0, 0.1], 40);
         let around = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
         assert!(success("jump-over", &boxed(), &over, &over, false).success);
-        assert!(!success("jump-over", &boxed(), &over, &around, false).success);
+        // Around the box (0.7-0.9 m beside it): far from all three.
+        let kinds = ["missed_point_before", "missed_point_on", "missed_point_after"];
+        assert_eq!(success("jump-over", &boxed(), &over, &around, false).kinds, kinds);
         // Stopping in front of the box misses the far points.
-        assert!(!success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false).success);
+        let short = success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false);
+        assert_eq!(short.kinds, ["missed_point_on", "missed_point_after"]);
     }
 
     #[test]
@@ -237,10 +296,15 @@ mod tests {
         .concat();
         assert!(success("zigzag", &tires, &weave, &weave, false).success);
         // Straight along the row: through the midpoints, but over the tires.
-        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).success);
+        assert_eq!(
+            success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).kinds,
+            ["base_over_tire"]
+        );
         // Through the midpoints, but a foot on a tire.
-        assert!(!success("zigzag", &tires, &weave, &weave, true).success);
+        assert_eq!(success("zigzag", &tires, &weave, &weave, true).kinds, ["stepped_on_tire"]);
         // Beside the row: misses the midpoints.
-        assert!(!success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), false).success);
+        let beside = success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), true);
+        assert_eq!(beside.kinds, ["missed_midpoint", "stepped_on_tire"]);
+        assert_eq!(success("zigzag", &tires[..1], &weave, &weave, false).kinds, ["scene_mismatch"]);
     }
 }

@@ -114,9 +114,17 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
         let runs = sc["runs"].as_f64().unwrap();
         assert!((failures.len() as f64 - runs * (1.0 - rate)).abs() < 1e-3, "{sc}");
         assert!(failures.iter().all(|f| f["detail"].as_str().is_some_and(|d| d.contains("final position"))), "{sc}");
+        // ... and tallied by kind: these scenarios fail in one way only.
+        assert!(failures.iter().all(|f| f["kinds"] == serde_json::json!(["end_beyond_1m"])), "{sc}");
+        let tally = sc["failure_kinds"].as_object().unwrap();
+        assert_eq!(tally.get("end_beyond_1m").and_then(|n| n.as_u64()).unwrap_or(0), failures.len() as u64, "{sc}");
+        assert!(tally.len() <= 1, "{sc}");
     }
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("| come-here |") && md.contains("0.9715"), "{md}");
+    let failed: usize =
+        r["scenarios"].as_object().unwrap().values().map(|s| s["failures"].as_array().unwrap().len()).sum();
+    assert_eq!(md.contains("### Why runs failed (training episodes)"), failed > 0, "{md}");
     assert!(std::fs::read_to_string(report.join("fig6.svg")).unwrap().starts_with("<svg"));
     // One picture per run, under method / split / scenario, with the run's verdict.
     let training = plots.join("lure").join("training");
