@@ -42,6 +42,10 @@ pub struct NavConfig {
     /// robot was, m. Default 0.6 (0.3 held the robot to the demonstration's pace: LURE 0.485 -> 0.575
     /// success on the default data, held out 0.419 -> 0.569).
     pub reach_m: f32,
+    /// Progressive goal cueing: a cue's progress is also made once the robot is past where the
+    /// demonstration's robot was (ahead along the way it went on), so a robot ahead of the demonstration is
+    /// not held back with its goal behind it. Default false (the paper: "reached").
+    pub reach_when_passed: bool,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
     pub cue_probability: f32,
     /// Gesture keypoint noise, m (paper: N(0, 0.01)). Default 0.01.
@@ -112,6 +116,7 @@ impl Default for NavConfig {
             gail_goal_bound_weight: 10.0,
             gail_disc_features: 32,
             reach_m: 0.6,
+            reach_when_passed: false,
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,

@@ -140,23 +140,52 @@ pub struct Cueing {
     pub probability: f32,
     /// The goal counts as reached within this distance, m.
     pub reach_m: f32,
+    /// The goal also counts as reached once the robot is past where the demonstration's robot was, along
+    /// the way that robot went on (a robot ahead of the demonstration is not held back).
+    pub reach_when_passed: bool,
     /// Steps the cue was held.
     pub held_steps: u64,
 }
 
+/// How far the demonstration's robot must have gone on from a cue for its direction of travel to count, m.
+const HEADING_MIN_M: f32 = 0.05;
+
 impl Cueing {
     pub fn new(probability: f32, reach_m: f32) -> Self {
-        Self { index: 0, probability, reach_m, held_steps: 0 }
+        Self { index: 0, probability, reach_m, reach_when_passed: false, held_steps: 0 }
+    }
+
+    /// [`Cueing::new`], with a cue also reached once the robot is past it ([`Cueing::reach_when_passed`]).
+    pub fn passing(mut self, on: bool) -> Self {
+        self.reach_when_passed = on;
+        self
+    }
+
+    /// Whether `robot` is past where the demonstration's robot was at cue `index`: ahead of it along the
+    /// way it went on (to the first later position at least [`HEADING_MIN_M`] away). A demonstration's robot
+    /// that stays put has no way on, and nothing is past it.
+    fn passed(timeline: &Timeline, index: usize, robot: Vec3) -> bool {
+        let Some(at) = timeline.cues.get(index).and_then(|c| c.robot) else { return false };
+        let flat = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
+        let at = flat(at);
+        let on = timeline.cues[index + 1..]
+            .iter()
+            .filter_map(|c| c.robot)
+            .map(flat)
+            .find(|p| p.distance(at) >= HEADING_MIN_M);
+        on.is_some_and(|next| (flat(robot) - at).dot(next - at) >= 0.0)
     }
 
     /// One navigation step: with probability `probability`, the cue is held until the robot at `robot`
-    /// has made the cue's progress (is within `reach_m` of where the demonstration's robot was then; of the
-    /// goal when that is not known: the rod leads the robot, so the goal itself is reached only at the end);
+    /// has made the cue's progress (is within `reach_m` of where the demonstration's robot was then, or with
+    /// `reach_when_passed` past it; of the goal when that is not known: the rod leads the robot, so the goal
+    /// itself is reached only at the end);
     /// otherwise (and once reached) the timeline moves on by one sample. Returns whether it has ended.
     pub fn advance(&mut self, timeline: &Timeline, robot: Vec3, rng: &mut Rng) -> bool {
         let Some(cue) = timeline.cues.get(self.index) else { return true };
         let target = cue.robot.unwrap_or(cue.goal);
-        let far = (target - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m;
+        let far = (target - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m
+            && !(self.reach_when_passed && Self::passed(timeline, self.index, robot));
         let cue_now = self.probability > 0.0 && rng.unit() < self.probability;
         if cue_now && far {
             self.held_steps += 1;
@@ -302,6 +331,37 @@ mod tests {
             c.advance(&tl, Vec3::new(-0.6, 0.0, 0.3), &mut rng);
         }
         assert_eq!(c.index, 5, "stopped: held");
+    }
+
+    #[test]
+    fn a_robot_past_the_demonstration_is_held_only_without_reach_when_passed() {
+        // The recorded robot walks +x at 1 m/s and then stands at x = 0.4; the robot runs 1 m ahead of it.
+        let mut tl = line(10);
+        for (k, c) in tl.cues.iter_mut().enumerate() {
+            c.robot = Some(Vec3::new(0.1 * k.min(4) as f32, 0.0, 0.0));
+        }
+        let ahead = |k: usize| Vec3::new(0.1 * k as f32 + 1.0, 0.0, 0.3);
+        let mut rng = Rng::seed(1);
+        let mut held = Cueing::new(1.0, 0.15);
+        let mut passing = Cueing::new(1.0, 0.15).passing(true);
+        for k in 0..3 {
+            held.advance(&tl, ahead(k), &mut rng);
+            passing.advance(&tl, ahead(k), &mut rng);
+        }
+        assert_eq!(held.index, 0, "1 m from where the recording's robot was: held");
+        assert_eq!(passing.index, 3, "past it along the way it went: moved on");
+        // Where the recorded robot stands still, there is no way on: passing it does not count.
+        for _ in 0..5 {
+            passing.advance(&tl, ahead(3), &mut rng);
+        }
+        assert_eq!(passing.index, 4, "held at the standing robot's cue");
+        // Beside the way (1 m off to the side, level with it) counts as past; behind it does not.
+        let mut side = Cueing::new(1.0, 0.15).passing(true);
+        side.advance(&tl, Vec3::new(0.0, 1.0, 0.3), &mut rng);
+        assert_eq!(side.index, 1);
+        let mut behind = Cueing::new(1.0, 0.15).passing(true);
+        behind.advance(&tl, Vec3::new(-1.0, 0.0, 0.3), &mut rng);
+        assert_eq!(behind.index, 0);
     }
 
     #[test]

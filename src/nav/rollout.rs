@@ -366,7 +366,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     }
     let trackers = (0..n).map(|_| (rs.tracker)()).collect::<anyhow::Result<Vec<_>>>()?;
     let mut lp = ClosedLoop::new(world, trackers, rs.planner.clone());
-    let mut cueing: Vec<Cueing> = (0..n).map(|_| Cueing::new(opt.cue_probability, rs.cfg.reach_m)).collect();
+    let mut cueing: Vec<Cueing> =
+        (0..n).map(|_| Cueing::new(opt.cue_probability, rs.cfg.reach_m).passing(rs.cfg.reach_when_passed)).collect();
     // Per robot and episode: the wording of each command, and which modalities are dropped.
     let mut wording: Vec<HashMap<String, String>> = vec![HashMap::new(); n];
     let drop: Vec<(bool, bool)> = rngs
