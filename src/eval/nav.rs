@@ -29,7 +29,7 @@ pub struct ScenarioResult {
     /// Success per terrain scale factor (the key: the factor as written in the config).
     pub success_by_scale: BTreeMap<String, f32>,
     /// Failed runs per failure kind (a run may fail in several ways; keys: `eval::FAILURE_KINDS`).
-    pub failure_kinds: BTreeMap<String, usize>,
+    pub failure_kinds: BTreeMap<&'static str, usize>,
     /// Every failed run and why (the criterion's verdict).
     pub failures: Vec<Failure>,
 }
@@ -42,7 +42,7 @@ pub struct Failure {
     pub robot: usize,
     pub detail: String,
     /// How it failed (keys: `eval::FAILURE_KINDS`).
-    pub kinds: Vec<String>,
+    pub kinds: Vec<&'static str>,
 }
 
 /// One run's outcome.
@@ -152,7 +152,7 @@ pub fn evaluate(
         d: f64,
         d2: f64,
         by_scale: BTreeMap<String, (usize, usize)>,
-        kinds: BTreeMap<String, usize>,
+        kinds: BTreeMap<&'static str, usize>,
         failures: Vec<Failure>,
     }
     let mut by: BTreeMap<String, Sums> = BTreeMap::new();
@@ -169,10 +169,10 @@ pub fn evaluate(
             s.1 += usize::from(run.ok);
             if !run.ok {
                 for kind in &run.kinds {
-                    *e.kinds.entry((*kind).to_string()).or_default() += 1;
+                    *e.kinds.entry(kind).or_default() += 1;
                 }
-                let kinds = run.kinds.iter().map(|k| (*k).to_string()).collect();
-                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail: run.detail, kinds });
+                let (detail, kinds) = (run.detail, run.kinds);
+                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail, kinds });
             }
         }
     }

@@ -184,10 +184,13 @@ impl Cueing {
     pub fn advance(&mut self, timeline: &Timeline, robot: Vec3, rng: &mut Rng) -> bool {
         let Some(cue) = timeline.cues.get(self.index) else { return true };
         let target = cue.robot.unwrap_or(cue.goal);
-        let far = (target - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m
-            && !(self.reach_when_passed && Self::passed(timeline, self.index, robot));
         let cue_now = self.probability > 0.0 && rng.unit() < self.probability;
-        if cue_now && far {
+        // Judged only when the cue is drawn (the draw comes first either way, so the sequence is the same).
+        let far = || {
+            (target - Vec3::new(robot.x, robot.y, 0.0)).truncate().length() > self.reach_m
+                && !(self.reach_when_passed && Self::passed(timeline, self.index, robot))
+        };
+        if cue_now && far() {
             self.held_steps += 1;
         } else {
             self.index += 1;
