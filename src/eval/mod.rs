@@ -5,4 +5,4 @@ pub mod report;
 pub mod run_plot;
 pub mod success;
 
-pub use success::{FAILURE_KINDS, Outcome, success, success_reference};
+pub use success::{FailureKind, Outcome, success, success_reference};

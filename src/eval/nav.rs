@@ -5,7 +5,7 @@
 //! frame, averaged over the episode (m; its mean square beside it, m^2).
 
 use super::run_plot::{self, RunPicture, file_stem};
-use super::success::success;
+use super::success::{FailureKind, success};
 use crate::nav::policy::NavPolicy;
 use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
 use crate::nav::train::EpisodeRef;
@@ -28,8 +28,8 @@ pub struct ScenarioResult {
     pub navigation_mse_m2: f32,
     /// Success per terrain scale factor (the key: the factor as written in the config).
     pub success_by_scale: BTreeMap<String, f32>,
-    /// Failed runs per failure kind (a run may fail in several ways; keys: `eval::FAILURE_KINDS`).
-    pub failure_kinds: BTreeMap<&'static str, usize>,
+    /// Failed runs per failure kind (a run may fail in several ways; written by key).
+    pub failure_kinds: BTreeMap<FailureKind, usize>,
     /// Every failed run and why (the criterion's verdict).
     pub failures: Vec<Failure>,
 }
@@ -41,15 +41,15 @@ pub struct Failure {
     pub scale: f32,
     pub robot: usize,
     pub detail: String,
-    /// How it failed (keys: `eval::FAILURE_KINDS`).
-    pub kinds: Vec<&'static str>,
+    /// How it failed.
+    pub kinds: Vec<FailureKind>,
 }
 
 /// One run's outcome.
 struct Run {
     ok: bool,
     detail: String,
-    kinds: Vec<&'static str>,
+    kinds: Vec<FailureKind>,
     error_m: f32,
     error2_m2: f32,
 }
@@ -152,7 +152,7 @@ pub fn evaluate(
         d: f64,
         d2: f64,
         by_scale: BTreeMap<String, (usize, usize)>,
-        kinds: BTreeMap<&'static str, usize>,
+        kinds: BTreeMap<FailureKind, usize>,
         failures: Vec<Failure>,
     }
     let mut by: BTreeMap<String, Sums> = BTreeMap::new();
@@ -169,7 +169,7 @@ pub fn evaluate(
             s.1 += usize::from(run.ok);
             if !run.ok {
                 for kind in &run.kinds {
-                    *e.kinds.entry(kind).or_default() += 1;
+                    *e.kinds.entry(*kind).or_default() += 1;
                 }
                 let (detail, kinds) = (run.detail, run.kinds);
                 e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail, kinds });

@@ -131,8 +131,8 @@ fn failure_table(md: &mut String, split: &str, rows: &[(&str, &Value)]) {
         let _ = writeln!(md, "{l}");
     }
     md.push('\n');
-    for (k, meaning) in super::FAILURE_KINDS.iter().filter(|(k, _)| seen.contains(*k)) {
-        let _ = writeln!(md, "- `{k}`: {meaning}");
+    for k in super::FailureKind::ALL.into_iter().filter(|k| seen.contains(k.key())) {
+        let _ = writeln!(md, "- `{k}`: {}", k.meaning());
     }
     md.push('\n');
 }

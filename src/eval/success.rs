@@ -18,27 +18,105 @@ use std::borrow::Cow;
 pub struct Outcome {
     pub success: bool,
     pub detail: String,
-    /// On a failure, each way the run failed, as a short key (see [`FAILURE_KINDS`]); empty on a success.
-    pub kinds: Vec<&'static str>,
+    /// On a failure, each way the run failed; empty on a success.
+    pub kinds: Vec<FailureKind>,
 }
 
-/// Every failure kind a criterion gives, and what it means: the keys of `failure_kinds` in `lure eval nav`.
-pub const FAILURE_KINDS: [(&str, &str); 14] = [
-    ("end_beyond_1m", "go-there, come-here, follow-me: the final position over 1 m from the reference's"),
-    ("moved_past_stop", "stop: the robot ended over 0.5 m past the stop point"),
-    ("wrong_side", "come-around: passed the box on the side the reference did not take"),
-    ("over_the_box", "come-around: crossed the box's mid-plane within its width"),
-    ("never_passed_box", "come-around: never crossed the box's mid-plane"),
-    ("missed_point_before", "jump-over: over 0.2 m from the point 0.5 m before the box's centre"),
-    ("missed_point_on", "jump-over: over 0.2 m from the box's centre"),
-    ("missed_point_after", "jump-over: over 0.2 m from the point 0.5 m past the box's centre"),
-    ("missed_midpoint", "zigzag: over 0.2 m from a midpoint between consecutive tires"),
-    ("base_over_tire", "zigzag: the base passed over a tire"),
-    ("stepped_on_tire", "zigzag: a foot touched a tire"),
-    ("empty_trajectory", "the run has no trajectory"),
-    ("scene_mismatch", "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)"),
-    ("unknown_scenario", "the scenario has no criterion"),
-];
+/// One way a run fails its scenario's criterion. Written out (JSON, tables) by its [`key`](Self::key).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum FailureKind {
+    EndBeyond1m,
+    MovedPastStop,
+    WrongSide,
+    OverTheBox,
+    NeverPassedBox,
+    MissedPointBefore,
+    MissedPointOn,
+    MissedPointAfter,
+    MissedMidpoint,
+    BaseOverTire,
+    SteppedOnTire,
+    EmptyTrajectory,
+    SceneMismatch,
+    UnknownScenario,
+}
+
+impl FailureKind {
+    /// Every kind, in the order the tables list them.
+    pub const ALL: [FailureKind; 14] = {
+        use FailureKind::*;
+        [
+            EndBeyond1m,
+            MovedPastStop,
+            WrongSide,
+            OverTheBox,
+            NeverPassedBox,
+            MissedPointBefore,
+            MissedPointOn,
+            MissedPointAfter,
+            MissedMidpoint,
+            BaseOverTire,
+            SteppedOnTire,
+            EmptyTrajectory,
+            SceneMismatch,
+            UnknownScenario,
+        ]
+    };
+
+    /// The short key: in `failure_kinds` and `kinds` of `lure eval nav --json`, and in the report.
+    pub fn key(self) -> &'static str {
+        use FailureKind::*;
+        match self {
+            EndBeyond1m => "end_beyond_1m",
+            MovedPastStop => "moved_past_stop",
+            WrongSide => "wrong_side",
+            OverTheBox => "over_the_box",
+            NeverPassedBox => "never_passed_box",
+            MissedPointBefore => "missed_point_before",
+            MissedPointOn => "missed_point_on",
+            MissedPointAfter => "missed_point_after",
+            MissedMidpoint => "missed_midpoint",
+            BaseOverTire => "base_over_tire",
+            SteppedOnTire => "stepped_on_tire",
+            EmptyTrajectory => "empty_trajectory",
+            SceneMismatch => "scene_mismatch",
+            UnknownScenario => "unknown_scenario",
+        }
+    }
+
+    /// What the kind means (the report's legend).
+    pub fn meaning(self) -> &'static str {
+        use FailureKind::*;
+        match self {
+            EndBeyond1m => "go-there, come-here, follow-me: the final position over 1 m from the reference's",
+            MovedPastStop => "stop: the robot ended over 0.5 m past the stop point",
+            WrongSide => "come-around: passed the box on the side the reference did not take",
+            OverTheBox => "come-around: crossed the box's mid-plane within its width",
+            NeverPassedBox => "come-around: never crossed the box's mid-plane",
+            MissedPointBefore => "jump-over: over 0.2 m from the point 0.5 m before the box's centre",
+            MissedPointOn => "jump-over: over 0.2 m from the box's centre",
+            MissedPointAfter => "jump-over: over 0.2 m from the point 0.5 m past the box's centre",
+            MissedMidpoint => "zigzag: over 0.2 m from a midpoint between consecutive tires",
+            BaseOverTire => "zigzag: the base passed over a tire",
+            SteppedOnTire => "zigzag: a foot touched a tire",
+            EmptyTrajectory => "the run has no trajectory",
+            SceneMismatch => "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)",
+            UnknownScenario => "the scenario has no criterion",
+        }
+    }
+}
+
+impl std::fmt::Display for FailureKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
+impl serde::Serialize for FailureKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.key())
+    }
+}
 
 /// `v` on the ground plane.
 fn xy(v: Vec3) -> Vec3 {
@@ -105,41 +183,42 @@ pub fn success(
     stepped_on_obstacle: bool,
 ) -> Outcome {
     // The verdict: `kinds` holds a failure's kinds, each with whether it applies (ignored on a success).
-    let out = |success: bool, detail: String, kinds: &[(&'static str, bool)]| Outcome {
+    use FailureKind::*;
+    let out = |success: bool, detail: String, kinds: &[(FailureKind, bool)]| Outcome {
         success,
         detail,
         kinds: if success { Vec::new() } else { kinds.iter().filter(|(_, on)| *on).map(|(k, _)| *k).collect() },
     };
-    let fail = |detail: &str, kind: &'static str| out(false, detail.into(), &[(kind, true)]);
+    let fail = |detail: &str, kind: FailureKind| out(false, detail.into(), &[(kind, true)]);
     let (Some(last), Some(ref_last)) = (traj.last(), reference.last()) else {
-        return fail("empty trajectory", "empty_trajectory");
+        return fail("empty trajectory", EmptyTrajectory);
     };
     match scenario {
         "go-there" | "come-here" | "follow-me" => {
             let d = xy(*last).distance(xy(*ref_last));
-            out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"), &[("end_beyond_1m", true)])
+            out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"), &[(EndBeyond1m, true)])
         }
         "stop" => {
             let d = xy(*last).distance(xy(*ref_last));
-            out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"), &[("moved_past_stop", true)])
+            out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"), &[(MovedPastStop, true)])
         }
         "come-around" => {
-            let Some((c, size, yaw)) = the_box(obstacles) else { return fail("no box in the scene", "scene_mismatch") };
+            let Some((c, size, yaw)) = the_box(obstacles) else { return fail("no box in the scene", SceneMismatch) };
             let Some((ref_y, _)) = crossing(reference, c, yaw) else {
-                return fail("the reference never passes the box", "scene_mismatch");
+                return fail("the reference never passes the box", SceneMismatch);
             };
-            let Some((y, _)) = crossing(traj, c, yaw) else { return fail("never passed the box", "never_passed_box") };
+            let Some((y, _)) = crossing(traj, c, yaw) else { return fail("never passed the box", NeverPassedBox) };
             let half = 0.5 * size[1];
             let (same_side, beside) = (y.signum() == ref_y.signum(), y.abs() >= half);
             let side = |v: f32| if v > 0.0 { "left (+y)" } else { "right (-y)" };
             out(
                 same_side && beside,
                 format!("passed at {y:+.2} m ({}), reference {} of a {:.2} m wide box", side(y), side(ref_y), size[1]),
-                &[("over_the_box", !beside), ("wrong_side", beside && !same_side)],
+                &[(OverTheBox, !beside), (WrongSide, beside && !same_side)],
             )
         }
         "jump-over" => {
-            let Some((c, _, yaw)) = the_box(obstacles) else { return fail("no box in the scene", "scene_mismatch") };
+            let Some((c, _, yaw)) = the_box(obstacles) else { return fail("no box in the scene", SceneMismatch) };
             // Forward: the direction the reference crosses the box in.
             let dir = crossing(reference, c, yaw).map_or(1.0, |(_, d)| d);
             let (s, co) = yaw.sin_cos();
@@ -155,9 +234,9 @@ pub fn success(
                 ok,
                 format!("distances to the points at -0.5, 0, +0.5 m: {dists:.2?} (<= 0.2 m)"),
                 &[
-                    ("missed_point_before", dists[0] > 0.2),
-                    ("missed_point_on", dists[1] > 0.2),
-                    ("missed_point_after", dists[2] > 0.2),
+                    (MissedPointBefore, dists[0] > 0.2),
+                    (MissedPointOn, dists[1] > 0.2),
+                    (MissedPointAfter, dists[2] > 0.2),
                 ],
             )
         }
@@ -172,7 +251,7 @@ pub fn success(
                 })
                 .collect();
             if tires.len() < 2 {
-                return fail("fewer than two tires in the scene", "scene_mismatch");
+                return fail("fewer than two tires in the scene", SceneMismatch);
             }
             // Consecutive tires: ordered along the row (its longest extent).
             let mut order = tires.clone();
@@ -200,10 +279,10 @@ pub fn success(
                     if over_tire { ", base over a tire" } else { "" },
                     if stepped_on_obstacle { ", stepped on a tire" } else { "" }
                 ),
-                &[("missed_midpoint", missed), ("base_over_tire", over_tire), ("stepped_on_tire", stepped_on_obstacle)],
+                &[(MissedMidpoint, missed), (BaseOverTire, over_tire), (SteppedOnTire, stepped_on_obstacle)],
             )
         }
-        other => out(false, format!("unknown scenario `{other}`"), &[("unknown_scenario", true)]),
+        other => out(false, format!("unknown scenario `{other}`"), &[(UnknownScenario, true)]),
     }
 }
 
@@ -225,13 +304,19 @@ mod tests {
     }
 
     #[test]
-    fn every_failure_kind_is_documented_once() {
-        let keys: std::collections::BTreeSet<&str> = FAILURE_KINDS.iter().map(|(k, _)| *k).collect();
-        assert_eq!(keys.len(), FAILURE_KINDS.len());
+    fn every_failure_kind_is_listed_once_with_a_distinct_key() {
+        // `ALL` in declaration order covers every variant (the discriminants run 0..=last).
+        for (i, k) in FailureKind::ALL.iter().enumerate() {
+            assert_eq!(*k as usize, i, "{k}");
+        }
+        assert_eq!(FailureKind::ALL.len(), FailureKind::UnknownScenario as usize + 1);
+        let keys: std::collections::BTreeSet<&str> = FailureKind::ALL.iter().map(|k| k.key()).collect();
+        assert_eq!(keys.len(), FailureKind::ALL.len());
+        assert!(FailureKind::ALL.iter().all(|k| !k.meaning().is_empty()));
+        assert_eq!(serde_json::to_string(&FailureKind::EndBeyond1m).unwrap(), "\"end_beyond_1m\"");
         let odd = success("swim", &[], &[Vec3::ZERO], &[Vec3::ZERO], false);
-        assert_eq!(odd.kinds, ["unknown_scenario"]);
-        assert_eq!(success("stop", &[], &[Vec3::ZERO], &[], false).kinds, ["empty_trajectory"]);
-        assert!(keys.contains("unknown_scenario") && keys.contains("empty_trajectory"));
+        assert_eq!(odd.kinds, [FailureKind::UnknownScenario]);
+        assert_eq!(success("stop", &[], &[Vec3::ZERO], &[], false).kinds, [FailureKind::EmptyTrajectory]);
     }
 
     #[test]
@@ -240,7 +325,7 @@ mod tests {
         assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10), false).success);
         let short = success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false);
         assert!(!short.success);
-        assert_eq!(short.kinds, ["end_beyond_1m"]);
+        assert_eq!(short.kinds, [FailureKind::EndBeyond1m]);
         assert!(success("go-there", &[], &reference, &reference, false).kinds.is_empty());
     }
 
@@ -250,7 +335,7 @@ mod tests {
         assert!(success("stop", &[], &stop_point, &line([0.0, 0.0], [2.4, 0.0], 10), false).success);
         assert_eq!(
             success("stop", &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).kinds,
-            ["moved_past_stop"]
+            [FailureKind::MovedPastStop]
         );
     }
 
@@ -260,11 +345,11 @@ mod tests {
         let right = [line([0.0, 0.0], [2.0, -0.9], 10), line([2.0, -0.9], [4.0, 0.0], 10)].concat();
         let over = line([0.0, 0.0], [4.0, 0.0], 20);
         assert!(success("come-around", &boxed(), &left, &left, false).success);
-        assert_eq!(success("come-around", &boxed(), &left, &right, false).kinds, ["wrong_side"]);
-        assert_eq!(success("come-around", &boxed(), &left, &over, false).kinds, ["over_the_box"]);
+        assert_eq!(success("come-around", &boxed(), &left, &right, false).kinds, [FailureKind::WrongSide]);
+        assert_eq!(success("come-around", &boxed(), &left, &over, false).kinds, [FailureKind::OverTheBox]);
         let short = line([0.0, 0.0], [1.5, 0.0], 10);
-        assert_eq!(success("come-around", &boxed(), &left, &short, false).kinds, ["never_passed_box"]);
-        assert_eq!(success("come-around", &[], &left, &left, false).kinds, ["scene_mismatch"]);
+        assert_eq!(success("come-around", &boxed(), &left, &short, false).kinds, [FailureKind::NeverPassedBox]);
+        assert_eq!(success("come-around", &[], &left, &left, false).kinds, [FailureKind::SceneMismatch]);
     }
 
     #[test]
@@ -273,11 +358,11 @@ mod tests {
         let around = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
         assert!(success("jump-over", &boxed(), &over, &over, false).success);
         // Around the box (0.7-0.9 m beside it): far from all three.
-        let kinds = ["missed_point_before", "missed_point_on", "missed_point_after"];
+        let kinds = [FailureKind::MissedPointBefore, FailureKind::MissedPointOn, FailureKind::MissedPointAfter];
         assert_eq!(success("jump-over", &boxed(), &over, &around, false).kinds, kinds);
         // Stopping in front of the box misses the far points.
         let short = success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false);
-        assert_eq!(short.kinds, ["missed_point_on", "missed_point_after"]);
+        assert_eq!(short.kinds, [FailureKind::MissedPointOn, FailureKind::MissedPointAfter]);
     }
 
     #[test]
@@ -298,13 +383,13 @@ mod tests {
         // Straight along the row: through the midpoints, but over the tires.
         assert_eq!(
             success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).kinds,
-            ["base_over_tire"]
+            [FailureKind::BaseOverTire]
         );
         // Through the midpoints, but a foot on a tire.
-        assert_eq!(success("zigzag", &tires, &weave, &weave, true).kinds, ["stepped_on_tire"]);
+        assert_eq!(success("zigzag", &tires, &weave, &weave, true).kinds, [FailureKind::SteppedOnTire]);
         // Beside the row: misses the midpoints.
         let beside = success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), true);
-        assert_eq!(beside.kinds, ["missed_midpoint", "stepped_on_tire"]);
-        assert_eq!(success("zigzag", &tires[..1], &weave, &weave, false).kinds, ["scene_mismatch"]);
+        assert_eq!(beside.kinds, [FailureKind::MissedMidpoint, FailureKind::SteppedOnTire]);
+        assert_eq!(success("zigzag", &tires[..1], &weave, &weave, false).kinds, [FailureKind::SceneMismatch]);
     }
 }
