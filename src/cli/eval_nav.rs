@@ -27,6 +27,10 @@ pub struct NavEvalArgs {
     /// Write `<method>.json` here and regenerate `report.md` and `fig6.svg` from every result in it.
     #[arg(long, value_name = "DIR")]
     pub report: Option<PathBuf>,
+    /// Evaluate only this scenario's episodes (repeatable; a run is the same as in a whole evaluation).
+    /// Not with `--report`, whose table needs every scenario.
+    #[arg(long, value_name = "NAME", conflicts_with = "report")]
+    pub scenario: Vec<String>,
     /// Draw every run from above as an SVG (obstacles, the recorded trajectory, the robot's path, the
     /// verdict) under `DIR/<method>/<split>/<scenario>/`.
     #[arg(long, value_name = "DIR")]
@@ -35,6 +39,9 @@ pub struct NavEvalArgs {
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     crate::nn::use_one_thread_unless_set();
+    if let Some(s) = a.scenario.iter().find(|s| !crate::human::SCENARIOS.contains(&s.as_str())) {
+        anyhow::bail!("--scenario {s}: not a scenario (one of {})", crate::human::SCENARIOS.join(", "));
+    }
     let mut ctx = NavContext::load(&a.input)?;
     let expert = a.policy.as_os_str() == "expert";
     let policy = if expert {
@@ -58,13 +65,14 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         }
         let t0 = Instant::now();
         let plots = a.plots.as_ref().map(|d| d.join(&method).join(split_name));
-        let scenarios = evaluate(&rs, policy.as_ref(), eps, &cfg.eval_scales, robots, cfg.seed, plots.as_deref())?;
+        let scales = &cfg.eval_scales;
+        let scenarios = evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, plots.as_deref())?;
         let (s, e, e2) = averages(&scenarios);
         reports.push(NavReport {
             policy: a.policy.display().to_string(),
             method: method.clone(),
             split: split_name.into(),
-            episodes: eps.len(),
+            episodes: eps.iter().filter(|(_, e, _)| a.scenario.is_empty() || a.scenario.contains(&e.scenario)).count(),
             robots,
             scales: cfg.eval_scales.clone(),
             scenarios,

@@ -71,18 +71,24 @@ pub struct NavReport {
     pub wall_s: f64,
 }
 
-/// Evaluates `policy` (or the local expert, with `None`) on `episodes`; with `plots`, each run is also drawn
+/// Evaluates `policy` (or the local expert, with `None`) on `episodes` (only those of the scenarios in `only`,
+/// unless it is empty; each episode's runs are the same either way); with `plots`, each run is also drawn
 /// there (`<scenario>/<episode>-x<scale>-r<robot>.svg`).
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     rs: &RolloutSetup,
     policy: Option<&NavPolicy>,
     episodes: &[EpisodeRef],
+    only: &[String],
     scales: &[f32],
     robots: usize,
     seed: u64,
     plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
-    let jobs: Vec<(usize, f32)> = (0..episodes.len()).flat_map(|k| scales.iter().map(move |s| (k, *s))).collect();
+    let jobs: Vec<(usize, f32)> = (0..episodes.len())
+        .filter(|&k| only.is_empty() || only.contains(&episodes[k].1.scenario))
+        .flat_map(|k| scales.iter().map(move |s| (k, *s)))
+        .collect();
     // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.
     type Job = (String, usize, f32, Vec<Run>);
     let results: Vec<anyhow::Result<Job>> = jobs

@@ -2,6 +2,7 @@
 //! (per scenario and average, training and held-out episodes) beside the paper's figures, and a bar
 //! chart like the paper's Fig. 6 (`fig6.svg`: success rate and navigation error per scenario and method).
 
+use crate::human::SCENARIOS;
 use anyhow::Context;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -9,7 +10,6 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 const ORDER: [&str; 5] = ["bc", "gail", "dagger", "lure", "expert"];
-const SCENARIOS: [&str; 7] = ["stop", "go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"];
 const COLORS: [&str; 5] = ["#9e9e9e", "#8d6e63", "#42a5f5", "#e53935", "#66bb6a"];
 
 /// The paper's figures (V-B, V-C): what it states in its text.

@@ -138,6 +138,20 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     }
     assert_eq!(pictures, r["episodes"].as_u64().unwrap() as usize, "one scale, one robot: a picture per episode");
 
+    // One scenario alone: the same runs as in the whole evaluation; a name that is no scenario is refused.
+    let args = ["eval", "nav", "--policy", lure_p.to_str().unwrap(), "--data", &data, "--robots", "1", "--json"];
+    let o = lure(&[&args[..], &["--nset", "eval_scales=[1.0]", "--scenario", "go-there"]].concat());
+    ok(&o);
+    let one: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let one = &one["reports"][0];
+    assert_eq!(one["scenarios"].as_object().unwrap().keys().collect::<Vec<_>>(), ["go-there"], "{one}");
+    assert_eq!(one["scenarios"]["go-there"], r["scenarios"]["go-there"]);
+    assert_eq!(one["episodes"], one["scenarios"]["go-there"]["runs"], "one scale, one robot: a run per episode");
+    let o = lure(&[&args[..], &["--scenario", "swim"]].concat());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--scenario swim") && err.contains("jump-over"), "{err}");
+
     // A policy trained with another encoder is refused, naming the field.
     let meta_path = format!("{}.json", lure_p.display());
     let meta = std::fs::read_to_string(&meta_path).unwrap();
