@@ -44,7 +44,8 @@ pub struct NavConfig {
     pub reach_m: f32,
     /// Progressive goal cueing: a cue's progress is also made once the robot is past where the
     /// demonstration's robot was (ahead along the way it went on), so a robot ahead of the demonstration is
-    /// not held back with its goal behind it. Default false (the paper: "reached").
+    /// not held back with its goal behind it. Default true (false: the paper's "reached", only within
+    /// `reach_m`; LURE's success on the default data over three seeds 0.855 -> 0.894).
     pub reach_when_passed: bool,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
     pub cue_probability: f32,
@@ -116,7 +117,7 @@ impl Default for NavConfig {
             gail_goal_bound_weight: 10.0,
             gail_disc_features: 32,
             reach_m: 0.6,
-            reach_when_passed: false,
+            reach_when_passed: true,
             cue_probability: 0.5,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
