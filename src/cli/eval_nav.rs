@@ -3,7 +3,7 @@
 //! chart comparing every method evaluated into that directory.
 
 use super::nav_common::{NavContext, NavInputArgs};
-use crate::eval::nav::{NavReport, averages, evaluate};
+use crate::eval::nav::{NavReport, averages, evaluate, selected};
 use crate::nav::policy::NavPolicy;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -72,7 +72,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             policy: a.policy.display().to_string(),
             method: method.clone(),
             split: split_name.into(),
-            episodes: eps.iter().filter(|(_, e, _)| a.scenario.is_empty() || a.scenario.contains(&e.scenario)).count(),
+            episodes: eps.iter().filter(|(_, e, _)| selected(&a.scenario, &e.scenario)).count(),
             robots,
             scales: cfg.eval_scales.clone(),
             scenarios,

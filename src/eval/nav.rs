@@ -71,6 +71,11 @@ pub struct NavReport {
     pub wall_s: f64,
 }
 
+/// Whether an episode of `scenario` is evaluated when only the scenarios in `only` are asked for (all, if empty).
+pub fn selected(only: &[String], scenario: &str) -> bool {
+    only.is_empty() || only.iter().any(|s| s == scenario)
+}
+
 /// Evaluates `policy` (or the local expert, with `None`) on `episodes` (only those of the scenarios in `only`,
 /// unless it is empty; each episode's runs are the same either way); with `plots`, each run is also drawn
 /// there (`<scenario>/<episode>-x<scale>-r<robot>.svg`).
@@ -86,7 +91,7 @@ pub fn evaluate(
     plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
     let jobs: Vec<(usize, f32)> = (0..episodes.len())
-        .filter(|&k| only.is_empty() || only.contains(&episodes[k].1.scenario))
+        .filter(|&k| selected(only, &episodes[k].1.scenario))
         .flat_map(|k| scales.iter().map(move |s| (k, *s)))
         .collect();
     // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.

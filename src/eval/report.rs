@@ -131,7 +131,7 @@ fn failure_table(md: &mut String, split: &str, rows: &[(&str, &Value)]) {
         let _ = writeln!(md, "{l}");
     }
     md.push('\n');
-    for k in super::FailureKind::ALL.into_iter().filter(|k| seen.contains(k.key())) {
+    for k in super::FailureKind::ALL.iter().filter(|k| seen.contains(k.key())) {
         let _ = writeln!(md, "- `{k}`: {}", k.meaning());
     }
     md.push('\n');

@@ -22,88 +22,52 @@ pub struct Outcome {
     pub kinds: Vec<FailureKind>,
 }
 
-/// One way a run fails its scenario's criterion. Written out (JSON, tables) by its [`key`](Self::key).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum FailureKind {
-    EndBeyond1m,
-    MovedPastStop,
-    WrongSide,
-    OverTheBox,
-    NeverPassedBox,
-    MissedPointBefore,
-    MissedPointOn,
-    MissedPointAfter,
-    MissedMidpoint,
-    BaseOverTire,
-    SteppedOnTire,
-    EmptyTrajectory,
-    SceneMismatch,
-    UnknownScenario,
+/// Declares [`FailureKind`] from one table: each variant with its key and meaning, and `ALL` in table order.
+macro_rules! failure_kinds {
+    ($($kind:ident => $key:literal, $meaning:literal;)+) => {
+        /// One way a run fails its scenario's criterion. Written out (JSON, tables) by its [`key`](Self::key).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum FailureKind {
+            $($kind,)+
+        }
+
+        impl FailureKind {
+            /// Every kind, in the order the tables list them.
+            pub const ALL: &[FailureKind] = &[$(FailureKind::$kind,)+];
+
+            /// The short key: in `failure_kinds` and `kinds` of `lure eval nav --json`, and in the report.
+            pub fn key(self) -> &'static str {
+                match self {
+                    $(FailureKind::$kind => $key,)+
+                }
+            }
+
+            /// What the kind means (the report's legend).
+            pub fn meaning(self) -> &'static str {
+                match self {
+                    $(FailureKind::$kind => $meaning,)+
+                }
+            }
+        }
+    };
 }
 
-impl FailureKind {
-    /// Every kind, in the order the tables list them.
-    pub const ALL: [FailureKind; 14] = {
-        use FailureKind::*;
-        [
-            EndBeyond1m,
-            MovedPastStop,
-            WrongSide,
-            OverTheBox,
-            NeverPassedBox,
-            MissedPointBefore,
-            MissedPointOn,
-            MissedPointAfter,
-            MissedMidpoint,
-            BaseOverTire,
-            SteppedOnTire,
-            EmptyTrajectory,
-            SceneMismatch,
-            UnknownScenario,
-        ]
-    };
-
-    /// The short key: in `failure_kinds` and `kinds` of `lure eval nav --json`, and in the report.
-    pub fn key(self) -> &'static str {
-        use FailureKind::*;
-        match self {
-            EndBeyond1m => "end_beyond_1m",
-            MovedPastStop => "moved_past_stop",
-            WrongSide => "wrong_side",
-            OverTheBox => "over_the_box",
-            NeverPassedBox => "never_passed_box",
-            MissedPointBefore => "missed_point_before",
-            MissedPointOn => "missed_point_on",
-            MissedPointAfter => "missed_point_after",
-            MissedMidpoint => "missed_midpoint",
-            BaseOverTire => "base_over_tire",
-            SteppedOnTire => "stepped_on_tire",
-            EmptyTrajectory => "empty_trajectory",
-            SceneMismatch => "scene_mismatch",
-            UnknownScenario => "unknown_scenario",
-        }
-    }
-
-    /// What the kind means (the report's legend).
-    pub fn meaning(self) -> &'static str {
-        use FailureKind::*;
-        match self {
-            EndBeyond1m => "go-there, come-here, follow-me: the final position over 1 m from the reference's",
-            MovedPastStop => "stop: the robot ended over 0.5 m past the stop point",
-            WrongSide => "come-around: passed the box on the side the reference did not take",
-            OverTheBox => "come-around: crossed the box's mid-plane within its width",
-            NeverPassedBox => "come-around: never crossed the box's mid-plane",
-            MissedPointBefore => "jump-over: over 0.2 m from the point 0.5 m before the box's centre",
-            MissedPointOn => "jump-over: over 0.2 m from the box's centre",
-            MissedPointAfter => "jump-over: over 0.2 m from the point 0.5 m past the box's centre",
-            MissedMidpoint => "zigzag: over 0.2 m from a midpoint between consecutive tires",
-            BaseOverTire => "zigzag: the base passed over a tire",
-            SteppedOnTire => "zigzag: a foot touched a tire",
-            EmptyTrajectory => "the run has no trajectory",
-            SceneMismatch => "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)",
-            UnknownScenario => "the scenario has no criterion",
-        }
-    }
+failure_kinds! {
+    EndBeyond1m => "end_beyond_1m", "go-there, come-here, follow-me: the final position over 1 m from the reference's";
+    MovedPastStop => "moved_past_stop", "stop: the robot ended over 0.5 m past the stop point";
+    WrongSide => "wrong_side", "come-around: passed the box on the side the reference did not take";
+    OverTheBox => "over_the_box", "come-around: crossed the box's mid-plane within its width";
+    NeverPassedBox => "never_passed_box", "come-around: never crossed the box's mid-plane";
+    MissedPointBefore => "missed_point_before", "jump-over: over 0.2 m from the point 0.5 m before the box's centre";
+    MissedPointOn => "missed_point_on", "jump-over: over 0.2 m from the box's centre";
+    MissedPointAfter => "missed_point_after", "jump-over: over 0.2 m from the point 0.5 m past the box's centre";
+    MissedMidpoint => "missed_midpoint", "zigzag: over 0.2 m from a midpoint between consecutive tires";
+    BaseOverTire => "base_over_tire", "zigzag: the base passed over a tire";
+    SteppedOnTire => "stepped_on_tire", "zigzag: a foot touched a tire";
+    EmptyTrajectory => "empty_trajectory", "the run has no trajectory";
+    SceneMismatch => "scene_mismatch",
+        "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)";
+    UnknownScenario => "unknown_scenario", "the scenario has no criterion";
 }
 
 impl std::fmt::Display for FailureKind {
