@@ -97,8 +97,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    // Before any thread starts (the learned tracker runs on candle).
-    crate::nn::use_one_thread_unless_set();
     if a.synthetic {
         return synthetic(a);
     }

@@ -65,13 +65,10 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     };
     let t0 = Instant::now();
     let report = match (&a.policy, a.tracker) {
-        (Some(p), _) => {
-            crate::nn::use_one_thread_unless_set();
-            evaluate(
-                &es,
-                &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model, &a.tracker_sets)?,
-            )
-        }
+        (Some(p), _) => evaluate(
+            &es,
+            &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model, &a.tracker_sets)?,
+        ),
         (None, TrackerKind::Trot) => {
             // The trot controller takes the prior's run-time options (its terrain-aware swing and stance),
             // applied and checked as on a learned tracker's record.

@@ -38,7 +38,6 @@ pub struct NavEvalArgs {
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
-    crate::nn::use_one_thread_unless_set();
     if let Some(s) = a.scenario.iter().find(|s| !crate::human::SCENARIOS.contains(&s.as_str())) {
         anyhow::bail!("--scenario {s}: not a scenario (one of {})", crate::human::SCENARIOS.join(", "));
     }

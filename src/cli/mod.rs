@@ -54,6 +54,7 @@ pub enum Command {
 
 /// Parses the process arguments and runs the command.
 pub fn run() -> anyhow::Result<ExitCode> {
+    crate::nn::set_thread_counts_unless_set();
     run_with(Cli::parse())
 }
 

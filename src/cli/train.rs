@@ -106,7 +106,6 @@ pub fn run(t: Train) -> anyhow::Result<ExitCode> {
         Train::Tracker(a) => a,
         Train::Nav(a) => return super::train_nav::run(a),
     };
-    crate::nn::use_one_thread_unless_set();
     let setup = a.setup.load()?;
     let cfg = config::load::<TrackerTrainConfig>(a.config.as_deref(), &a.tsets)?.value;
     let stages = cfg.stage_configs()?;

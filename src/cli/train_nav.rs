@@ -24,7 +24,6 @@ pub struct NavArgs {
 }
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
-    crate::nn::use_one_thread_unless_set();
     let t0 = Instant::now();
     let ctx = NavContext::load(&a.input)?;
     let (cfg, scenes, texts) = (&ctx.cfg, &ctx.scenes, &ctx.texts);
@@ -56,8 +55,13 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         } else {
             String::new()
         };
+        let split = if r.fit_s > 0.0 {
+            format!(" (rollout {:.0} s, fit {:.0} s, validation {:.0} s)", r.rollout_s, r.fit_s, r.validate_s)
+        } else {
+            String::new()
+        };
         eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s",
+            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s{split}",
             r.round,
             cfg.dagger_iterations.max(1),
             r.rows,

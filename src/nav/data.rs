@@ -5,7 +5,7 @@ use super::policy::NavPolicy;
 use crate::nn::Adam;
 use crate::rng::Rng;
 use anyhow::Context;
-use candle_core::{DType, Device, Tensor};
+use candle_core::{DType, Device, Tensor, Var};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -156,6 +156,44 @@ pub fn loss(p: &NavPolicy, data: &Dataset) -> anyhow::Result<f32> {
     Ok((sum / data.len() as f64) as f32)
 }
 
+/// The loss of eq. (1) on a batch (`x`: rows as the network reads them, standardised; `y`: goals) and its
+/// gradient for each of `vs` (the policy's variables, sorted).
+///
+/// The first layer's gradient is taken here, from the gradient of its output: autograd would also take the
+/// gradient of the input rows, a matrix product as large as the layer's that nothing uses (a fifth of a
+/// fit's time).
+pub(crate) struct BatchGrad<'a> {
+    p: &'a NavPolicy,
+    vs: &'a [(String, Var)],
+    /// Where the first layer's weight and bias are in `vs`.
+    first_at: (usize, usize),
+}
+
+impl<'a> BatchGrad<'a> {
+    pub(crate) fn new(p: &'a NavPolicy, vs: &'a [(String, Var)]) -> anyhow::Result<Self> {
+        let first = p.mlp.first();
+        let bias = first.bias().context("nav policy: the first layer has no bias")?;
+        let slot = |t: &Tensor| vs.iter().position(|(_, v)| v.as_tensor().id() == t.id());
+        let (Some(w), Some(b)) = (slot(first.weight()), slot(bias)) else {
+            anyhow::bail!("nav policy: the first layer's weights are not among its variables")
+        };
+        Ok(Self { p, vs, first_at: (w, b) })
+    }
+
+    pub(crate) fn loss_and_grads(&self, x: &Tensor, y: &Tensor) -> anyhow::Result<(Tensor, Vec<Option<Tensor>>)> {
+        let first = self.p.mlp.first();
+        let bias = first.bias().context("nav policy: the first layer has no bias")?;
+        let h0 = Var::from_tensor(&x.matmul(&first.weight().detach().t()?)?.broadcast_add(&bias.detach())?)?;
+        let l = (self.p.mlp.forward_after_first(h0.as_tensor())? - y)?.sqr()?.sum_keepdim(1)?.mean_all()?;
+        let grads = l.backward()?;
+        let mut gs: Vec<Option<Tensor>> = self.vs.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
+        let g0 = grads.get(h0.as_tensor()).context("nav training: no gradient for the first layer")?;
+        gs[self.first_at.0] = Some(g0.t()?.matmul(x)?);
+        gs[self.first_at.1] = Some(g0.sum(0)?);
+        Ok((l, gs))
+    }
+}
+
 /// `epochs` passes of minibatch Adam on the MSE; returns the mean training loss of the last epoch.
 pub fn fit(
     p: &NavPolicy,
@@ -167,7 +205,10 @@ pub fn fit(
     rng: &mut Rng,
 ) -> anyhow::Result<f32> {
     let vs = crate::nn::sorted_vars(&p.varmap)?;
+    let step = BatchGrad::new(p, &vs)?;
     let dev = Device::Cpu;
+    let (mean, scale) = (&p.meta.input_mean, &p.meta.input_scale);
+    let standardized = mean.len() == data.dim && scale.len() == data.dim;
     let mut last = 0.0;
     // The learning rate falls linearly from adam.lr to lr_final_fraction of it over the fit's minibatches.
     let base_lr = adam.lr;
@@ -181,17 +222,21 @@ pub fn fit(
         }
         let (mut sum, mut count) = (0.0f32, 0);
         for chunk in idx.chunks(batch.max(1)) {
+            // The rows as the network reads them, standardised as NavPolicy::standardize does.
             let mut x = Vec::with_capacity(chunk.len() * data.dim);
             let mut y = Vec::with_capacity(chunk.len() * 2);
             for i in chunk {
-                x.extend_from_slice(&data.rows[i * data.dim..(i + 1) * data.dim]);
+                let row = &data.rows[i * data.dim..(i + 1) * data.dim];
+                if standardized {
+                    x.extend(row.iter().zip(mean).zip(scale).map(|((v, m), s)| (v - m) * s));
+                } else {
+                    x.extend_from_slice(row);
+                }
                 y.extend_from_slice(&data.labels[*i]);
             }
             let xt = Tensor::from_slice(&x, (chunk.len(), data.dim), &dev)?;
             let yt = Tensor::from_slice(&y, (chunk.len(), 2), &dev)?;
-            let l = (p.forward(&xt)? - yt)?.sqr()?.sum_keepdim(1)?.mean_all()?;
-            let grads = l.backward()?;
-            let gs: Vec<Option<Tensor>> = vs.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
+            let (l, gs) = step.loss_and_grads(&xt, &yt)?;
             let v = l.to_scalar::<f32>()?;
             anyhow::ensure!(v.is_finite(), "nav training: the loss is not finite (NaN)");
             let along = if total > 1 { done as f64 / (total - 1) as f64 } else { 0.0 };
@@ -211,6 +256,36 @@ pub fn fit(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_batch_gradient_is_autograds() {
+        use crate::nav::policy::{NavLayout, StateInputs};
+        let st = StateInputs { velocity: true, previous_goal: false, command_clock: false };
+        let p = NavPolicy::new(NavLayout::new("t".into(), 5, 3, 2, st), &[8, 4], "lure", 7).unwrap();
+        let d = p.meta.layout.input_dim();
+        let mut rng = Rng::seed(1);
+        let x: Vec<f32> = (0..6 * d).map(|_| rng.normal()).collect();
+        let y: Vec<f32> = (0..12).map(|_| rng.normal()).collect();
+        let (xt, yt) = (
+            Tensor::from_slice(&x, (6, d), &Device::Cpu).unwrap(),
+            Tensor::from_slice(&y, (6, 2), &Device::Cpu).unwrap(),
+        );
+        let vs = crate::nn::sorted_vars(&p.varmap).unwrap();
+        let (l, gs) = BatchGrad::new(&p, &vs).unwrap().loss_and_grads(&xt, &yt).unwrap();
+        // The same loss through the whole network, every gradient by autograd.
+        let whole =
+            (p.mlp.forward(&xt).unwrap() - &yt).unwrap().sqr().unwrap().sum_keepdim(1).unwrap().mean_all().unwrap();
+        assert_eq!(l.to_scalar::<f32>().unwrap(), whole.to_scalar::<f32>().unwrap());
+        let grads = whole.backward().unwrap();
+        for ((name, v), g) in vs.iter().zip(&gs) {
+            let want = grads.get(v.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let got = g.as_ref().unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            assert_eq!(got.len(), want.len(), "{name}");
+            for (a, b) in got.iter().zip(&want) {
+                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{name}: {a} against {b}");
+            }
+        }
+    }
 
     #[test]
     fn a_saved_data_set_reads_back_exactly() {

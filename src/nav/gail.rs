@@ -140,6 +140,9 @@ pub fn train_gail(
             on_policy_val_loss: f32::NAN,
             held_share: f32::NAN,
             wall_s: t0.elapsed().as_secs_f64(),
+            rollout_s: 0.0,
+            fit_s: 0.0,
+            validate_s: 0.0,
         };
         progress(&r);
         rounds.push(r);

@@ -118,6 +118,14 @@ pub struct Round {
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub held_share: f32,
     pub wall_s: f64,
+    /// Where the round's time went, s: rolling the policy out (and labelling), fitting, and validating
+    /// (both losses). 0 for GAIL, and in checkpoints written before they were recorded.
+    #[serde(default)]
+    pub rollout_s: f64,
+    #[serde(default)]
+    pub fit_s: f64,
+    #[serde(default)]
+    pub validate_s: f64,
 }
 
 fn nan() -> f32 {
@@ -135,6 +143,9 @@ impl Round {
             on_policy_val_loss,
             held_share: f32::NAN,
             wall_s: 0.0,
+            rollout_s: 0.0,
+            fit_s: 0.0,
+            validate_s: 0.0,
         }
     }
 }
@@ -350,6 +361,7 @@ pub fn train(
     for round in done..n_rounds {
         let mut rng = Rng::fork(cfg.seed, 31 + round as u64);
         let mut held_share = f32::NAN;
+        let clock = std::time::Instant::now();
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
             let seed = cfg.seed ^ ((round as u64) << 32);
@@ -360,15 +372,21 @@ pub fn train(
             data.extend(got.data);
             data.cap(cfg.max_rows, &mut rng);
         }
+        let rollout_s = clock.elapsed().as_secs_f64();
         let train_loss = fit(&policy, &mut adam, &data, cfg.epochs, cfg.batch, cfg.lr_final_fraction, &mut rng)?;
+        let fit_s = clock.elapsed().as_secs_f64() - rollout_s;
+        let (val_loss, on_policy_val_loss) = (loss(&policy, &val)?, on_policy_val(&policy)?);
         let r = Round {
             round: round + 1,
             rows: data.len(),
             train_loss,
-            val_loss: loss(&policy, &val)?,
-            on_policy_val_loss: on_policy_val(&policy)?,
+            val_loss,
+            on_policy_val_loss,
             held_share,
             wall_s: wall_before + t0.elapsed().as_secs_f64(),
+            rollout_s,
+            fit_s,
+            validate_s: clock.elapsed().as_secs_f64() - rollout_s - fit_s,
         };
         progress(&r);
         rounds.push(r);

@@ -7,13 +7,23 @@ pub use adam::Adam;
 use candle_core::{DType, Device, Module, Result, Tensor, Var};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 
-/// Runs candle's CPU kernels on one thread unless `CANDLE_NUM_THREADS` says otherwise: candle's pool
-/// spin-waits at its barriers and fights the simulator's threads for the cores. Call it first thing in a
-/// command, before any thread exists.
-pub fn use_one_thread_unless_set() {
-    if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
-        // SAFETY: called before this process has started any other thread (see above).
-        unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
+/// Fixes the thread counts candle reads, unless the environment already does; [`crate::cli::run`] calls it
+/// first thing, before any thread exists (`std::env::set_var` is only sound then).
+///
+/// - `RAYON_NUM_THREADS`: candle 0.11 reads it on every matrix product and, when it is unset, counts the
+///   physical cores by parsing `/proc/cpuinfo` each time. With the many small products of a rollout (a
+///   policy step per 10 Hz tick) that parse took 43 % of an evaluation's wall time: `lure eval nav
+///   --scenario go-there` 25.0 s unset, 14.3 s set, the same figures. It is set to the cores this process
+///   may use, which is what rayon's pool uses when it is unset.
+/// - `CANDLE_NUM_THREADS` = 1: candle's barrier pool spin-waits and fights the simulator's threads for
+///   the cores.
+pub fn set_thread_counts_unless_set() {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for (key, value) in [("RAYON_NUM_THREADS", cores.to_string()), ("CANDLE_NUM_THREADS", "1".to_string())] {
+        if std::env::var_os(key).is_none() {
+            // SAFETY: called before this process has started any other thread (see above).
+            unsafe { std::env::set_var(key, value) };
+        }
     }
 }
 
@@ -76,13 +86,21 @@ impl Mlp {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let mut x = x.clone();
-        let last = self.layers.len() - 1;
-        for (i, l) in self.layers.iter().enumerate() {
-            x = l.forward(&x)?;
-            if i < last {
-                x = x.elu(1.0)?;
-            }
+        self.forward_after_first(&self.layers[0].forward(x)?)
+    }
+
+    /// The first layer (its weight is `[out, in]`).
+    pub fn first(&self) -> &Linear {
+        &self.layers[0]
+    }
+
+    /// The network from the first layer's output (before its activation) on: with [`Mlp::first`], a
+    /// caller can take the first layer's gradient itself and spare autograd the gradient of the input
+    /// (a matrix product the size of the first layer's, thrown away; see `nav::data::fit`).
+    pub fn forward_after_first(&self, first_out: &Tensor) -> Result<Tensor> {
+        let mut x = first_out.clone();
+        for l in &self.layers[1..] {
+            x = l.forward(&x.elu(1.0)?)?;
         }
         Ok(x)
     }
