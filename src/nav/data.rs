@@ -165,7 +165,8 @@ pub fn loss(p: &NavPolicy, data: &Dataset) -> anyhow::Result<f32> {
 pub(crate) struct BatchGrad<'a> {
     p: &'a NavPolicy,
     vs: &'a [(String, Var)],
-    /// Where the first layer's weight and bias are in `vs`.
+    /// The first layer's weight and bias, and where they are in `vs`.
+    first: (&'a Tensor, &'a Tensor),
     first_at: (usize, usize),
 }
 
@@ -177,13 +178,12 @@ impl<'a> BatchGrad<'a> {
         let (Some(w), Some(b)) = (slot(first.weight()), slot(bias)) else {
             anyhow::bail!("nav policy: the first layer's weights are not among its variables")
         };
-        Ok(Self { p, vs, first_at: (w, b) })
+        Ok(Self { p, vs, first: (first.weight(), bias), first_at: (w, b) })
     }
 
     pub(crate) fn loss_and_grads(&self, x: &Tensor, y: &Tensor) -> anyhow::Result<(Tensor, Vec<Option<Tensor>>)> {
-        let first = self.p.mlp.first();
-        let bias = first.bias().context("nav policy: the first layer has no bias")?;
-        let h0 = Var::from_tensor(&x.matmul(&first.weight().detach().t()?)?.broadcast_add(&bias.detach())?)?;
+        let (weight, bias) = self.first;
+        let h0 = Var::from_tensor(&x.matmul(&weight.detach().t()?)?.broadcast_add(&bias.detach())?)?;
         let l = (self.p.mlp.forward_after_first(h0.as_tensor())? - y)?.sqr()?.sum_keepdim(1)?.mean_all()?;
         let grads = l.backward()?;
         let mut gs: Vec<Option<Tensor>> = self.vs.iter().map(|(_, v)| grads.get(v.as_tensor()).cloned()).collect();
