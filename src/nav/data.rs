@@ -160,8 +160,7 @@ pub fn loss(p: &NavPolicy, data: &Dataset) -> anyhow::Result<f32> {
 /// gradient for each of `vs` (the policy's variables, sorted).
 ///
 /// The first layer's gradient is taken here, from the gradient of its output: autograd would also take the
-/// gradient of the input rows, a matrix product as large as the layer's that nothing uses (a fifth of a
-/// fit's time).
+/// gradient of the input rows, a matrix product as large as the layer's that nothing uses.
 pub(crate) struct BatchGrad<'a> {
     p: &'a NavPolicy,
     vs: &'a [(String, Var)],
@@ -207,8 +206,6 @@ pub fn fit(
     let vs = crate::nn::sorted_vars(&p.varmap)?;
     let step = BatchGrad::new(p, &vs)?;
     let dev = Device::Cpu;
-    let (mean, scale) = (&p.meta.input_mean, &p.meta.input_scale);
-    let standardized = mean.len() == data.dim && scale.len() == data.dim;
     let mut last = 0.0;
     // The learning rate falls linearly from adam.lr to lr_final_fraction of it over the fit's minibatches.
     let base_lr = adam.lr;
@@ -222,19 +219,13 @@ pub fn fit(
         }
         let (mut sum, mut count) = (0.0f32, 0);
         for chunk in idx.chunks(batch.max(1)) {
-            // The rows as the network reads them, standardised as NavPolicy::standardize does.
             let mut x = Vec::with_capacity(chunk.len() * data.dim);
             let mut y = Vec::with_capacity(chunk.len() * 2);
             for i in chunk {
-                let row = &data.rows[i * data.dim..(i + 1) * data.dim];
-                if standardized {
-                    x.extend(row.iter().zip(mean).zip(scale).map(|((v, m), s)| (v - m) * s));
-                } else {
-                    x.extend_from_slice(row);
-                }
+                x.extend_from_slice(&data.rows[i * data.dim..(i + 1) * data.dim]);
                 y.extend_from_slice(&data.labels[*i]);
             }
-            let xt = Tensor::from_slice(&x, (chunk.len(), data.dim), &dev)?;
+            let xt = p.standardize(&Tensor::from_slice(&x, (chunk.len(), data.dim), &dev)?)?;
             let yt = Tensor::from_slice(&y, (chunk.len(), 2), &dev)?;
             let (l, gs) = step.loss_and_grads(&xt, &yt)?;
             let v = l.to_scalar::<f32>()?;

@@ -86,7 +86,7 @@ impl Mlp {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.forward_after_first(&self.layers[0].forward(x)?)
+        self.forward_after_first(&self.first().forward(x)?)
     }
 
     /// The first layer (its weight is `[out, in]`).
