@@ -122,11 +122,17 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     let pc = |x: f32| x * 100.0;
     for (h, o) in &report.box_outcomes {
         println!(
-            "box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s; fell {:.0}%, stopped short {:.0}%, on it {:.0}%)",
+            "box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s; fell {:.0}%: backwards {:.0}%, forwards {:.0}%, \
+             sideways {:.0}%, down {:.0}%; stopped short {:.0}%, on it {:.0}%; {:.2} m off line at its centre)",
             pc(o.passed),
             pc(o.fell),
+            pc(o.fell_backward),
+            pc(o.fell_forward),
+            pc(o.fell_sideways),
+            pc(o.fell_collapsed),
             pc(o.short_of_it),
-            pc(o.on_it)
+            pc(o.on_it),
+            o.offset_at_centre_m
         );
     }
     for (v, r) in &report.box_clear_rate_by_speed {

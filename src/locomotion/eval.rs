@@ -7,7 +7,9 @@
 //! - standing still 10 s, no pushes: the base's horizontal drift;
 //! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
 //!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; and the 0.15 m box approached at
-//!   0.4, 0.6, 0.8 and 1.0 m/s;
+//!   0.4, 0.6, 0.8 and 1.0 m/s; of the robots that fell, which way they went over (nose up and backwards,
+//!   nose down, sideways, down on their legs), and how far off their line the upright ones crossed the box's
+//!   centre;
 //! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
 //!   without a foot on a tire, upright.
 //!
@@ -152,11 +154,53 @@ pub struct Passage {
     pub short_of_it: f32,
     /// ... or between its near edge and the line (on top of a box, or stuck on its far edge).
     pub on_it: f32,
+    /// The robots that fell, by which way the trunk went over when it first counted as fallen (in the
+    /// robot's heading frame then): nose up and backwards, nose down and forwards, onto a side, or down
+    /// with the trunk still within 60 deg of level (its base under 0.12 m). They sum to `fell`.
+    pub fell_backward: f32,
+    pub fell_forward: f32,
+    pub fell_sideways: f32,
+    pub fell_collapsed: f32,
+    /// Over the robots whose base reached the obstacle's centre line upright: the mean distance of the
+    /// base from the line they started on, there, m (how far off its straight course the robot got; in the
+    /// navigation stage's jump-over a run fails beyond 0.2 m from the box's centre point). 0 when none did.
+    pub offset_at_centre_m: f32,
 }
 
-/// How robots commanded straight ahead at `speed_mps` for `seconds` through `scene` ended: past `pass_x_m`
-/// without falling or failing `fails` at any control period, or not, and then where (`near_x_m`: the
-/// obstacle's near edge).
+/// Which way a trunk went over, by where its z axis points in its heading frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FallKind {
+    Backward,
+    Forward,
+    Sideways,
+    Collapsed,
+}
+
+fn fall_kind(rotation: Quat) -> FallKind {
+    if tilt(rotation) <= 60f32.to_radians() {
+        return FallKind::Collapsed;
+    }
+    let up = Quat::from_rotation_z(yaw(rotation)).inverse() * (rotation * Vec3::Z);
+    if up.y.abs() > up.x.abs() {
+        FallKind::Sideways
+    } else if up.x < 0.0 {
+        FallKind::Backward
+    } else {
+        FallKind::Forward
+    }
+}
+
+/// Where an obstacle of a passage test lies along the path (x, m): its near edge, its centre line, and the
+/// line a robot must end past.
+#[derive(Debug, Clone, Copy)]
+struct Stations {
+    near_x_m: f32,
+    centre_x_m: f32,
+    pass_x_m: f32,
+}
+
+/// How robots commanded straight ahead at `speed_mps` for `seconds` through `scene` ended: past
+/// `at.pass_x_m` without falling or failing `fails` at any control period, or not, and then where.
 #[allow(clippy::too_many_arguments)]
 fn passage<T: VelocityTracker + Clone>(
     setup: &EvalSetup,
@@ -165,28 +209,35 @@ fn passage<T: VelocityTracker + Clone>(
     speed_mps: f32,
     seconds: f32,
     seed: u64,
-    near_x_m: f32,
-    pass_x_m: f32,
+    at: Stations,
     fails: impl Fn(&SimWorld, usize) -> bool,
 ) -> Passage {
     let n = setup.robots;
     let cmd = VelocityCommand { forward_mps: speed_mps, yaw_rate_radps: 0.0, stand: false };
-    let (mut fell, mut failed) = (vec![false; n], vec![false; n]);
-    let w = run_world(setup, scene, tracker, standing_start(setup, 0.0, 0.0), cmd, seconds, false, seed, |w, i, _| {
-        fell[i] |= fallen(w, i);
+    let start = standing_start(setup, 0.0, 0.0);
+    let (mut fell, mut failed) = (vec![None::<FallKind>; n], vec![false; n]);
+    let mut offset = vec![None::<f32>; n];
+    let w = run_world(setup, scene, tracker, start, cmd, seconds, false, seed, |w, i, _| {
+        if fell[i].is_none() && fallen(w, i) {
+            fell[i] = Some(fall_kind(w.state(i).world_from_base.rotation));
+        }
         failed[i] |= fails(w, i);
+        let p = w.state(i).world_from_base.translation;
+        if offset[i].is_none() && fell[i].is_none() && p.x >= at.centre_x_m {
+            offset[i] = Some((p.y - start.translation.y).abs());
+        }
     });
     // Counts per outcome: passed, fell, failed, short of it, on it.
     let mut count = [0usize; 5];
     for i in 0..n {
         let x = w.state(i).world_from_base.translation.x;
-        let slot = if fell[i] {
+        let slot = if fell[i].is_some() {
             1
         } else if failed[i] {
             2
-        } else if x > pass_x_m {
+        } else if x > at.pass_x_m {
             0
-        } else if x < near_x_m {
+        } else if x < at.near_x_m {
             3
         } else {
             4
@@ -194,7 +245,20 @@ fn passage<T: VelocityTracker + Clone>(
         count[slot] += 1;
     }
     let share = |k: usize| count[k] as f32 / n as f32;
-    Passage { passed: share(0), fell: share(1), failed: share(2), short_of_it: share(3), on_it: share(4) }
+    let fell_as = |kind: FallKind| fell.iter().filter(|f| **f == Some(kind)).count() as f32 / n as f32;
+    let offsets: Vec<f32> = offset.iter().flatten().copied().collect();
+    Passage {
+        passed: share(0),
+        fell: share(1),
+        failed: share(2),
+        short_of_it: share(3),
+        on_it: share(4),
+        fell_backward: fell_as(FallKind::Backward),
+        fell_forward: fell_as(FallKind::Forward),
+        fell_sideways: fell_as(FallKind::Sideways),
+        fell_collapsed: fell_as(FallKind::Collapsed),
+        offset_at_centre_m: if offsets.is_empty() { 0.0 } else { offsets.iter().sum::<f32>() / offsets.len() as f32 },
+    }
 }
 
 fn standing_start(setup: &EvalSetup, x: f32, y: f32) -> Pose {
@@ -283,7 +347,8 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         };
         // 8 s, or long enough to get past the box at a slow speed.
         let seconds = ((box_x + 2.0) / speed + 2.0).max(8.0);
-        passage(setup, tracker, &scene, speed, seconds, setup.seed + 200, box_x - 0.15, box_x + 0.5, |_, _| false)
+        let at = Stations { near_x_m: box_x - 0.15, centre_x_m: box_x, pass_x_m: box_x + 0.5 };
+        passage(setup, tracker, &scene, speed, seconds, setup.seed + 200, at, |_, _| false)
     };
     let box_outcomes: BTreeMap<String, Passage> =
         BOX_HEIGHTS_M.par_iter().map(|&h| (format!("{h:.2}"), box_rate(h, BOX_APPROACH_MPS))).collect();
@@ -316,9 +381,8 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             .collect(),
         ..SceneConfig::default()
     };
-    let tire = passage(setup, tracker, &scene, 0.6, 7.0, setup.seed + 300, tires_x - 0.3, tires_x + 0.6, |w, i| {
-        w.touches_obstacle(i)
-    });
+    let at = Stations { near_x_m: tires_x - 0.3, centre_x_m: tires_x, pass_x_m: tires_x + 0.6 };
+    let tire = passage(setup, tracker, &scene, 0.6, 7.0, setup.seed + 300, at, |w, i| w.touches_obstacle(i));
 
     TrackerReport {
         tracker: tracker.name(),
@@ -335,5 +399,28 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         tire_pass_rate: tire.passed,
         tire_outcome: tire,
         grid,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fall_is_named_by_the_way_the_trunk_went_over() {
+        let deg = |d: f32| d.to_radians();
+        let heading = Quat::from_rotation_z(deg(130.0));
+        // R = Rz Ry Rx: positive pitch puts the nose down.
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(-70.0))), FallKind::Backward);
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(75.0))), FallKind::Forward);
+        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(80.0))), FallKind::Sideways);
+        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(-65.0))), FallKind::Sideways);
+        // Past 60 deg, the larger of the two wins.
+        assert_eq!(
+            fall_kind(heading * Quat::from_rotation_y(deg(-70.0)) * Quat::from_rotation_x(deg(20.0))),
+            FallKind::Backward
+        );
+        // Within 60 deg of level: the base came down on its legs.
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(30.0))), FallKind::Collapsed);
     }
 }
