@@ -7,6 +7,8 @@ use crate::locomotion::{TrotController, TrotParams};
 use std::process::ExitCode;
 use std::time::Instant;
 
+// The navigation arguments are larger than the tracker's; the enum is parsed once per run.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, clap::Subcommand)]
 pub enum Eval {
     /// The velocity tracker protocol: command grid with pushes, standing drift, boxes, tires.

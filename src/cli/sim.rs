@@ -1,8 +1,11 @@
 //! `lure sim`: run a scene headless with the scripted stand-then-trot pattern and print a summary.
 //! It is how a user checks a new URDF: does it stand at the right height, do its feet touch, does it
-//! hold together.
+//! hold together. With `--tracker`, a velocity tracker walks the robot with a constant command instead
+//! (and `--out` records it): how one sees what a tracker does at a box.
 
 use super::SetupArgs;
+use crate::locomotion::VelocityCommand;
+use crate::locomotion::policy::{TrackerChoice, tracker_factory};
 use crate::log::{
     LogError, LogWriter, ObstacleMsg, ObstaclesMsg, RobotStateMsg, SessionInfo, SessionSource, WriterOptions,
 };
@@ -26,6 +29,42 @@ pub struct Args {
     /// Record the run as a lure log (MCAP): robot state and /tf at 50 Hz, the obstacles, /scene.
     #[arg(long, value_name = "FILE.mcap")]
     pub out: Option<PathBuf>,
+    /// Walk the robot with a velocity tracker instead of the scripted pattern: a learned one's file, `trot`
+    /// (the trot controller) or `shipped` (the shipped learned tracker).
+    #[arg(long, value_name = "FILE|trot|shipped")]
+    pub tracker: Option<TrackerChoice>,
+    /// Change a run-time option of the learned tracker's record for this run (repeatable), as on `lure eval
+    /// tracker`.
+    #[arg(long = "tracker-set", value_name = "KEY=VALUE", requires = "tracker")]
+    pub tracker_sets: Vec<String>,
+    /// The tracker's command, held for the whole run: forward speed in m/s, then optionally the yaw rate in
+    /// rad/s (`0.8` or `0.8,0.3`); `stand` stands still.
+    #[arg(long, value_name = "V[,W]|stand", default_value = "0.5", requires = "tracker")]
+    pub command: CommandArg,
+}
+
+/// A velocity command spelled on the command line.
+#[derive(Debug, Clone, Copy)]
+pub struct CommandArg(VelocityCommand);
+
+impl std::str::FromStr for CommandArg {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim() == "stand" {
+            return Ok(Self(VelocityCommand { forward_mps: 0.0, yaw_rate_radps: 0.0, stand: true }));
+        }
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let num = |p: &str, what: &str| -> Result<f32, String> {
+            p.parse::<f32>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("{what} `{p}` is not a number"))
+        };
+        let (v, w) = match parts.as_slice() {
+            [v] => (num(v, "the forward speed")?, 0.0),
+            [v, w] => (num(v, "the forward speed")?, num(w, "the yaw rate")?),
+            _ => return Err(format!("`{s}`: expected V (m/s), V,W (m/s, rad/s) or `stand`")),
+        };
+        Ok(Self(VelocityCommand { forward_mps: v, yaw_rate_radps: w, stand: false }))
+    }
 }
 
 /// Logs a simulated run: what `lure sim --out` writes.
@@ -103,7 +142,25 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
     };
     let t0 = Instant::now();
-    let stats = scripted::run(&mut batch, args.seconds, true, Some(&observe));
+    let (stats, driver) = match &args.tracker {
+        None => (scripted::run(&mut batch, args.seconds, true, Some(&observe)), "the scripted pattern".to_string()),
+        Some(choice) => {
+            let mut tracker = tracker_factory(choice, &args.tracker_sets, &setup.sim_cfg, &setup.model)()?;
+            let command = args.command.0;
+            let name = tracker.name();
+            let mut drive = |w: &mut SimWorld, i: usize, _t: f32| {
+                crate::locomotion::rollout::act(w, i, tracker.as_mut(), command);
+            };
+            let stats = scripted::run_world(&mut batch.worlds[0], args.seconds, true, Some(&observe), &mut drive);
+            let c = command;
+            let said = if c.stand {
+                "standing".to_string()
+            } else {
+                format!("at {} m/s, {} rad/s", c.forward_mps, c.yaw_rate_radps)
+            };
+            (stats, format!("{name} {said}"))
+        }
+    };
     let wall_s = t0.elapsed().as_secs_f64();
     if let (Some(r), Some(path)) = (recorder, &args.out) {
         let n = r.finish()?;
@@ -116,7 +173,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         let out = json!({
             "robot": m.name, "urdf": setup.robot_cfg.urdf, "mass_kg": m.total_mass_kg(), "bodies": m.bodies.len(),
             "joints": m.joints.len(), "scene": setup.scene.name, "seconds": args.seconds, "dt_s": setup.sim_cfg.dt_s,
-            "joint_model": setup.sim_cfg.joint_model, "wall_s": wall_s, "steps": steps, "stats": s,
+            "joint_model": setup.sim_cfg.joint_model, "driver": driver, "wall_s": wall_s, "steps": steps, "stats": s,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -132,6 +189,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "scene      {}, {:.1} s at dt {} s ({} steps, {:?} joints)",
             setup.scene.name, args.seconds, setup.sim_cfg.dt_s, steps, setup.sim_cfg.joint_model
         );
+        println!("driven by  {driver}");
         println!(
             "base z     final {:.3} m, mean {:.3} m, min {:.3} m; tilt final {:.1} deg, max {:.1} deg",
             s.final_base_height_m, s.mean_base_height_m, s.min_base_height_m, s.final_tilt_deg, s.max_tilt_deg

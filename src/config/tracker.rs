@@ -265,7 +265,7 @@ impl ConfigFile for TrackerTrainConfig {
         if c.box_heights_m.is_empty() || c.box_heights_m.iter().any(|h| !(*h > 0.0 && *h < 1.0)) {
             return bad("curriculum.box_heights_m", "expected at least one height in (0, 1) m");
         }
-        if !(c.episode_s > 0.0) || !(c.speed_mps[0] >= 0.0 && c.speed_mps[1] >= c.speed_mps[0]) {
+        if !(c.episode_s > 0.0 && c.speed_mps[0] >= 0.0 && c.speed_mps[1] >= c.speed_mps[0]) {
             return bad("curriculum.episode_s", "expected a positive episode length and a speed range lo <= hi");
         }
         if !(0.0..0.5).contains(&self.prior_terrain_margin_m) {

@@ -330,14 +330,14 @@ fn reward_and_reset(
     let ang_err = (w.z - w_cmd).powi(2);
     let action_rate: f32 = action.iter().zip(&er.last_action).map(|(a, b)| (a - b).powi(2)).sum();
     let mut air = 0.0;
-    for f in 0..NUM_FEET {
-        if contacts[f] {
-            if er.air_time_s[f] > 0.0 {
-                air += er.air_time_s[f] - k.feet_air_time_target_s;
+    for (in_contact, air_s) in contacts.iter().zip(er.air_time_s.iter_mut()) {
+        if *in_contact {
+            if *air_s > 0.0 {
+                air += *air_s - k.feet_air_time_target_s;
             }
-            er.air_time_s[f] = 0.0;
+            *air_s = 0.0;
         } else {
-            er.air_time_s[f] += dt;
+            *air_s += dt;
         }
     }
     if cmd.stand || v_cmd < 0.1 {
@@ -361,7 +361,7 @@ fn reward_and_reset(
     }
     // A robot moving faster than any gait can (the simulator misbehaving under wild actions) ends its
     // episode like a fall, so one broken robot cannot swamp the batch.
-    let unphysical = !(v.length() < 10.0 && w.length() < 50.0) || !s.world_from_base.translation.is_finite();
+    let unphysical = !(v.length() < 10.0 && w.length() < 50.0 && s.world_from_base.translation.is_finite());
     let fell = tilt(s.world_from_base.rotation) > 1.0 || s.world_from_base.translation.z < 0.15 || unphysical;
     if er.course == Course::Tires && touching {
         rew += k.tire_contact * dt;

@@ -139,10 +139,10 @@ impl VelocityTracker for PolicyTracker {
             .and_then(|y| y.to_vec1::<f32>())
             .unwrap_or_else(|_| vec![0.0; NUM_JOINTS]);
         let mut targets = base;
-        for j in 0..NUM_JOINTS {
+        for (j, (last, target)) in self.last_action.iter_mut().zip(targets.iter_mut()).enumerate() {
             let a = action.get(j).copied().unwrap_or(0.0).clamp(-10.0, 10.0);
-            self.last_action[j] = a;
-            targets[j] += self.cfg.action_scale * a;
+            *last = a;
+            *target += self.cfg.action_scale * a;
         }
         targets
     }

@@ -86,12 +86,15 @@ fn raw_pose(b: &RigidBodyData) -> Pose {
     Pose::from_parts(if p.is_finite() { p } else { Vec3::ZERO }, q)
 }
 
+/// A skeleton's name and, per bone id, the bone's name and its parent's id.
+type Skeleton = (String, HashMap<i32, (String, i32)>);
+
 /// Names and bone parents from MODELDEF, and the conversion of frames.
 #[derive(Debug, Clone)]
 pub struct Mapper {
     rigid_bodies: HashMap<i32, String>,
     /// Skeleton id -> (name, bone id -> (bone name, parent bone id)).
-    skeletons: HashMap<i32, (String, HashMap<i32, (String, i32)>)>,
+    skeletons: HashMap<i32, Skeleton>,
     up: UpAxis,
     bones: BoneCoordinates,
 }

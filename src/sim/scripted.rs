@@ -1,6 +1,7 @@
 //! Runs the scripted stand-then-trot pattern on a [`BatchSim`], the workload of `lure sim` and
 //! `lure bench sim`, optionally gathering per-robot statistics.
 
+use super::SimWorld;
 use super::batch::BatchSim;
 use super::pattern;
 use super::robot::NUM_FEET;
@@ -47,51 +48,68 @@ pub type Observer<'a> = &'a (dyn Fn(&super::SimWorld) + Sync);
 pub fn run(batch: &mut BatchSim, seconds: f32, record: bool, observe: Option<Observer>) -> Vec<RunStats> {
     let mut stats: Vec<Vec<RunStats>> =
         batch.worlds.iter().map(|w| vec![RunStats::default(); w.robots.len()]).collect();
-    let steps = (seconds / batch.worlds.first().map_or(0.005, |w| w.dt_s())).round() as u64;
     batch.for_each_world_with(&mut stats, |w, st| {
         let pat = w.config().pattern.clone();
-        if record {
-            for (i, s) in st.iter_mut().enumerate() {
-                let p = w.state(i).world_from_base.translation;
-                s.start_xy_m = [p.x, p.y];
-                s.min_base_height_m = f32::INFINITY;
-                s.all_finite = true;
-            }
-        }
-        for k in 0..steps {
-            if k % DECIMATION == 0 {
-                let t = w.time_s() as f32;
-                for i in 0..w.robots.len() {
-                    let q = pattern::targets(&pat, w.robots[i].default_joint_pos(), t);
-                    w.set_targets(i, &q);
-                    if record {
-                        sample(w, i, &mut st[i], k >= steps / 2);
-                    }
-                }
-                if let Some(f) = observe {
-                    f(w);
-                }
-            }
-            w.step();
-        }
-        if record {
-            for (i, s) in st.iter_mut().enumerate() {
-                let p = w.state(i).world_from_base.translation;
-                s.final_xy_m = [p.x, p.y];
-                s.final_base_height_m = p.z;
-                s.final_tilt_deg = tilt(w.state(i).world_from_base.rotation).to_degrees();
-                s.distance_moved_m =
-                    (Vec3::new(p.x, p.y, 0.0) - Vec3::new(s.start_xy_m[0], s.start_xy_m[1], 0.0)).length();
-                let n = s.samples.max(1) as f32;
-                s.mean_base_height_m /= n;
-                for c in &mut s.foot_contact_share {
-                    *c /= n;
-                }
-            }
-        }
+        let mut pattern = |w: &mut SimWorld, i: usize, t: f32| {
+            let q = pattern::targets(&pat, w.robots[i].default_joint_pos(), t);
+            w.set_targets(i, &q);
+        };
+        *st = run_world(w, seconds, record, observe, &mut pattern);
     });
     // Robot order: the batch's index.
     batch.index.iter().map(|&(w, r)| stats[w][r].clone()).collect()
+}
+
+/// Runs one world for `seconds`, `drive` setting each robot's joint targets at every 50 Hz update (it gets
+/// the world, the robot and the time in s): the pattern, or a velocity tracker (`lure sim --tracker`). With
+/// `record`, each robot's statistics (all default without); `observe` sees the world at every update.
+pub fn run_world(
+    w: &mut SimWorld,
+    seconds: f32,
+    record: bool,
+    observe: Option<Observer>,
+    drive: &mut dyn FnMut(&mut SimWorld, usize, f32),
+) -> Vec<RunStats> {
+    let steps = (seconds / w.dt_s()).round() as u64;
+    let mut st = vec![RunStats::default(); w.robots.len()];
+    if record {
+        for (i, s) in st.iter_mut().enumerate() {
+            let p = w.state(i).world_from_base.translation;
+            s.start_xy_m = [p.x, p.y];
+            s.min_base_height_m = f32::INFINITY;
+            s.all_finite = true;
+        }
+    }
+    for k in 0..steps {
+        if k % DECIMATION == 0 {
+            let t = w.time_s() as f32;
+            for (i, stats) in st.iter_mut().enumerate() {
+                drive(w, i, t);
+                if record {
+                    sample(w, i, stats, k >= steps / 2);
+                }
+            }
+            if let Some(f) = observe {
+                f(w);
+            }
+        }
+        w.step();
+    }
+    if record {
+        for (i, s) in st.iter_mut().enumerate() {
+            let p = w.state(i).world_from_base.translation;
+            s.final_xy_m = [p.x, p.y];
+            s.final_base_height_m = p.z;
+            s.final_tilt_deg = tilt(w.state(i).world_from_base.rotation).to_degrees();
+            s.distance_moved_m = (Vec3::new(p.x, p.y, 0.0) - Vec3::new(s.start_xy_m[0], s.start_xy_m[1], 0.0)).length();
+            let n = s.samples.max(1) as f32;
+            s.mean_base_height_m /= n;
+            for c in &mut s.foot_contact_share {
+                *c /= n;
+            }
+        }
+    }
+    st
 }
 
 fn sample(w: &super::SimWorld, i: usize, s: &mut RunStats, late: bool) {

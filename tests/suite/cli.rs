@@ -32,6 +32,33 @@ fn sim_prints_a_summary_and_json() {
 }
 
 #[test]
+fn sim_walks_a_tracker_with_a_command() {
+    let walk = |cmd: &str| {
+        let o = lure(&["sim", "--seconds", "3", "--tracker", "trot", "--command", cmd, "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let v = walk("0.5");
+    assert!(v["driver"].as_str().unwrap().contains("trot"), "{v}");
+    let moved = |v: &serde_json::Value| v["stats"]["final_xy_m"][0].as_f64().unwrap();
+    // 3 s at 0.5 m/s from a stand (the trot controller: 1.0 m); standing: nowhere.
+    assert!(moved(&v) > 0.6, "{v}");
+    let stand = walk("stand");
+    assert!(stand["stats"]["distance_moved_m"].as_f64().unwrap() < 0.1, "{stand}");
+    for (args, says) in [
+        (vec!["sim", "--tracker", "trot", "--command", "fast"], "forward speed"),
+        (vec!["sim", "--tracker", "trot", "--command", "0.5,0,1"], "expected V"),
+        (vec!["sim", "--command", "0.5"], "--tracker"),
+        (vec!["sim", "--tracker", "missing.safetensors"], "missing.safetensors"),
+    ] {
+        let o = lure(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = stderr(&o);
+        assert!(err.contains(says) && !err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn bench_sim_json_has_the_contract_keys() {
     let o = lure(&["bench", "sim", "--robots", "2", "--seconds", "0.5", "--threads", "1", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
