@@ -10,6 +10,7 @@ use std::sync::Arc;
 const EMBEDDED_SCENES: &[(&str, &str)] = &[
     ("flat", include_str!("../../configs/scenes/flat.toml")),
     ("obstacles", include_str!("../../configs/scenes/obstacles.toml")),
+    ("box", include_str!("../../configs/scenes/box.toml")),
 ];
 
 /// Config selection shared by simulation commands.
@@ -21,7 +22,7 @@ pub struct SetupArgs {
     /// Simulator config file [default: configs/sim.toml, else the embedded copy].
     #[arg(long = "sim-config", value_name = "FILE")]
     pub sim: Option<PathBuf>,
-    /// Scene: a name under configs/scenes/ (flat, obstacles) or a TOML file.
+    /// Scene: a name under configs/scenes/ (flat, obstacles, box) or a TOML file.
     #[arg(long, value_name = "NAME|FILE", default_value = "flat")]
     pub scene: String,
     /// Override a config value: `robot.pd.kp_nm_per_rad=30`, `sim.solver_iterations=2`, `scene.ground.friction=0.8`.
