@@ -19,9 +19,9 @@ pub struct NavConfig {
     /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
     pub previous_goal: bool,
     /// The policy also reads the seconds since the verbal command in force was given (the command's clock:
-    /// where along the demonstration the goal should be). Default false: on the default data set it cut
-    /// LURE's on-policy validation loss from 0.38 to 0.13 m^2 and its navigation error from 0.78 to 0.73 m
-    /// (held out 0.84 -> 0.72) but not its success (0.567 -> 0.558; held out 0.524 -> 0.544).
+    /// where along the demonstration the goal should be). Default true: on the default data set, three
+    /// seeds each, LURE's navigation error fell from 0.234 to 0.174 m and its success rose from 0.894 to
+    /// 0.903, DAgger's from 0.222 to 0.173 m and 0.906 to 0.924 (README, "Navigation").
     pub command_clock: bool,
     /// Standardise each input (minus its mean over the training demonstrations, divided by its standard
     /// deviation, at least `min_input_std`), the statistics saved with the policy. Default true.
@@ -109,7 +109,7 @@ impl Default for NavConfig {
             hidden: vec![256, 128],
             velocity_input: true,
             previous_goal: false,
-            command_clock: false,
+            command_clock: true,
             normalize_inputs: true,
             min_input_std: 0.05,
             max_goal_m: 1.5,
