@@ -52,7 +52,7 @@ impl std::str::FromStr for CommandArg {
 
     fn from_str(s: &str) -> Result<Self, String> {
         if s.trim() == "stand" {
-            return Ok(Self(VelocityCommand { forward_mps: 0.0, yaw_rate_radps: 0.0, stand: true }));
+            return Ok(Self(VelocityCommand { stand: true, ..VelocityCommand::default() }));
         }
         let parts: Vec<&str> = s.split(',').map(str::trim).collect();
         let num = |p: &str, what: &str| -> Result<f32, String> {
@@ -152,11 +152,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
                 crate::locomotion::rollout::act(w, i, tracker.as_mut(), command);
             };
             let stats = scripted::run_world(&mut batch.worlds[0], args.seconds, true, Some(&observe), &mut drive);
-            let c = command;
-            let said = if c.stand {
+            let said = if command.stand {
                 "standing".to_string()
             } else {
-                format!("at {} m/s, {} rad/s", c.forward_mps, c.yaw_rate_radps)
+                format!("at {} m/s, {} rad/s", command.forward_mps, command.yaw_rate_radps)
             };
             (stats, format!("{name} {said}"))
         }

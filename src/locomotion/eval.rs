@@ -26,7 +26,7 @@ use crate::config::{ObstacleConfig, RobotConfig, SceneConfig, SimConfig};
 use crate::geom::{Pose, Quat, Vec3, tilt, yaw};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
-use crate::sim::{PhysicalParams, PushSchedule, SimWorld, sample_params};
+use crate::sim::{PhysicalParams, PushSchedule, RobotState, SimWorld, sample_params};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -92,8 +92,20 @@ pub struct TrackerReport {
 }
 
 fn fallen(world: &SimWorld, i: usize) -> bool {
-    let s = world.state(i);
-    tilt(s.world_from_base.rotation) > 60f32.to_radians() || s.world_from_base.translation.z < 0.12
+    fall(&world.state(i)).is_some()
+}
+
+/// Whether a robot in `state` has fallen (its trunk tilted more than 60 deg, or its base under 0.12 m), and if
+/// so which way it went over.
+fn fall(state: &RobotState) -> Option<FallKind> {
+    let rotation = state.world_from_base.rotation;
+    if tilt(rotation) > 60f32.to_radians() {
+        Some(fall_direction(rotation))
+    } else if state.world_from_base.translation.z < 0.12 {
+        Some(FallKind::Collapsed)
+    } else {
+        None
+    }
 }
 
 /// Runs `robots` robots of one world with `command`, for `seconds`, calling `each` every control period.
@@ -167,7 +179,8 @@ pub struct Passage {
     pub offset_at_centre_m: f32,
 }
 
-/// Which way a trunk went over, by where its z axis points in its heading frame.
+/// Which way a trunk went over, by where its z axis points in its heading frame, or `Collapsed`: down with the
+/// trunk within 60 deg of level.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum FallKind {
     Backward,
@@ -176,10 +189,8 @@ enum FallKind {
     Collapsed,
 }
 
-fn fall_kind(rotation: Quat) -> FallKind {
-    if tilt(rotation) <= 60f32.to_radians() {
-        return FallKind::Collapsed;
-    }
+/// Which way a trunk tilted past 60 deg went over: backward, forward or sideways.
+fn fall_direction(rotation: Quat) -> FallKind {
     let up = Quat::from_rotation_z(yaw(rotation)).inverse() * (rotation * Vec3::Z);
     if up.y.abs() > up.x.abs() {
         FallKind::Sideways
@@ -218,11 +229,12 @@ fn passage<T: VelocityTracker + Clone>(
     let (mut fell, mut failed) = (vec![None::<FallKind>; n], vec![false; n]);
     let mut offset = vec![None::<f32>; n];
     let w = run_world(setup, scene, tracker, start, cmd, seconds, false, seed, |w, i, _| {
-        if fell[i].is_none() && fallen(w, i) {
-            fell[i] = Some(fall_kind(w.state(i).world_from_base.rotation));
+        let s = w.state(i);
+        if fell[i].is_none() {
+            fell[i] = fall(&s);
         }
         failed[i] |= fails(w, i);
-        let p = w.state(i).world_from_base.translation;
+        let p = s.world_from_base.translation;
         if offset[i].is_none() && fell[i].is_none() && p.x >= at.centre_x_m {
             offset[i] = Some((p.y - start.translation.y).abs());
         }
@@ -258,6 +270,19 @@ fn passage<T: VelocityTracker + Clone>(
         fell_sideways: fell_as(FallKind::Sideways),
         fell_collapsed: fell_as(FallKind::Collapsed),
         offset_at_centre_m: if offsets.is_empty() { 0.0 } else { offsets.iter().sum::<f32>() / offsets.len() as f32 },
+    }
+}
+
+/// Where the protocol's box's centre line lies ahead of the robot's start, m.
+pub const BOX_X_M: f32 = 1.5;
+
+/// The protocol's box test: a box 0.3 m deep and 3 m wide across the path, `height_m` high, centred
+/// `BOX_X_M` ahead (`configs/scenes/box.toml` is the 0.15 m one, for `lure sim`).
+pub fn box_scene(height_m: f32) -> SceneConfig {
+    SceneConfig {
+        name: format!("box {height_m}"),
+        obstacles: vec![ObstacleConfig::Box { position_m: [BOX_X_M, 0.0], size_m: [0.3, 3.0, height_m], yaw_rad: 0.0 }],
+        ..SceneConfig::default()
     }
 }
 
@@ -338,13 +363,9 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             / n as f32;
 
     // Boxes across the path.
-    let box_x = 1.5;
+    let box_x = BOX_X_M;
     let box_rate = |h: f32, speed: f32| {
-        let scene = SceneConfig {
-            name: format!("box {h}"),
-            obstacles: vec![ObstacleConfig::Box { position_m: [box_x, 0.0], size_m: [0.3, 3.0, h], yaw_rad: 0.0 }],
-            ..SceneConfig::default()
-        };
+        let scene = box_scene(h);
         // 8 s, or long enough to get past the box at a slow speed.
         let seconds = ((box_x + 2.0) / speed + 2.0).max(8.0);
         let at = Stations { near_x_m: box_x - 0.15, centre_x_m: box_x, pass_x_m: box_x + 0.5 };
@@ -410,17 +431,26 @@ mod tests {
     fn a_fall_is_named_by_the_way_the_trunk_went_over() {
         let deg = |d: f32| d.to_radians();
         let heading = Quat::from_rotation_z(deg(130.0));
+        let state = |rotation: Quat, z: f32| RobotState {
+            world_from_base: Pose::from_parts(Vec3::new(0.0, 0.0, z), rotation),
+            base_linvel_world: Vec3::ZERO,
+            base_angvel_world: Vec3::ZERO,
+            joint_pos_rad: [0.0; 12],
+            joint_vel_radps: [0.0; 12],
+        };
+        let fall_kind = |rotation: Quat| fall(&state(rotation, 0.05));
         // R = Rz Ry Rx: positive pitch puts the nose down.
-        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(-70.0))), FallKind::Backward);
-        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(75.0))), FallKind::Forward);
-        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(80.0))), FallKind::Sideways);
-        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(-65.0))), FallKind::Sideways);
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(-70.0))), Some(FallKind::Backward));
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(75.0))), Some(FallKind::Forward));
+        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(80.0))), Some(FallKind::Sideways));
+        assert_eq!(fall_kind(heading * Quat::from_rotation_x(deg(-65.0))), Some(FallKind::Sideways));
         // Past 60 deg, the larger of the two wins.
         assert_eq!(
             fall_kind(heading * Quat::from_rotation_y(deg(-70.0)) * Quat::from_rotation_x(deg(20.0))),
-            FallKind::Backward
+            Some(FallKind::Backward)
         );
-        // Within 60 deg of level: the base came down on its legs.
-        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(30.0))), FallKind::Collapsed);
+        // Within 60 deg of level: the base came down on its legs; at standing height it has not fallen.
+        assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(30.0))), Some(FallKind::Collapsed));
+        assert_eq!(fall(&state(heading * Quat::from_rotation_y(deg(30.0)), 0.3)), None);
     }
 }

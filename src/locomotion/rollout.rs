@@ -5,8 +5,9 @@ use super::planner::VelocityCommand;
 use super::tracker::{Sensed, VelocityTracker};
 use crate::sim::SimWorld;
 
-/// Physics steps per control period: 4 x 0.005 s = 50 Hz.
-pub const DECIMATION: usize = 4;
+/// Physics steps per control period: 4 x 0.005 s = 50 Hz, the simulator's own update rate for joint targets
+/// (the scripted pattern's too, so `lure sim --tracker` runs a tracker at its rate).
+pub const DECIMATION: usize = crate::sim::scripted::DECIMATION as usize;
 
 /// One control period for robot `robot` of `world`: the tracker acts, then the physics steps.
 /// (With several robots in a world, call [`act`] for each, then [`step_physics`] once.)

@@ -8,7 +8,8 @@ use super::robot::NUM_FEET;
 use crate::geom::{Vec3, tilt};
 use serde::Serialize;
 
-/// Physics steps per pattern update: targets change at 50 Hz, like the tracker's actions.
+/// Physics steps per pattern update: targets change at 50 Hz (`locomotion::rollout::DECIMATION`, a
+/// tracker's control period, is this).
 pub const DECIMATION: u64 = 4;
 
 /// What happened to one robot during a scripted run.
@@ -46,8 +47,7 @@ pub type Observer<'a> = &'a (dyn Fn(&super::SimWorld) + Sync);
 /// Runs the pattern for `seconds` on every robot. With `record`, samples state at every pattern update;
 /// `observe`, if given, sees every world at every pattern update (to log it).
 pub fn run(batch: &mut BatchSim, seconds: f32, record: bool, observe: Option<Observer>) -> Vec<RunStats> {
-    let mut stats: Vec<Vec<RunStats>> =
-        batch.worlds.iter().map(|w| vec![RunStats::default(); w.robots.len()]).collect();
+    let mut stats: Vec<Vec<RunStats>> = vec![Vec::new(); batch.worlds.len()];
     batch.for_each_world_with(&mut stats, |w, st| {
         let pat = w.config().pattern.clone();
         let mut pattern = |w: &mut SimWorld, i: usize, t: f32| {

@@ -43,6 +43,15 @@ fn every_config_file_parses_and_round_trips() {
 }
 
 #[test]
+fn the_box_scene_is_the_tracker_protocols_box() {
+    // `lure sim --scene box` is how one watches the protocol's 0.15 m box: it must be that box.
+    let path = repo().join("configs/scenes/box.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scene: SceneConfig = config::parse_str(&text, &path.display().to_string(), &[]).unwrap();
+    assert_eq!(scene.obstacles, lure::locomotion::eval::box_scene(0.15).obstacles);
+}
+
+#[test]
 fn defaults_equal_the_shipped_files() {
     // The struct defaults document the same values the files hold.
     let robot: RobotConfig = config::parse_str(RobotConfig::EMBEDDED, "robot", &[]).unwrap();
