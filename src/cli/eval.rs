@@ -125,7 +125,8 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     for (h, o) in &report.box_outcomes {
         println!(
             "box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s; fell {:.0}%: backwards {:.0}%, forwards {:.0}%, \
-             sideways {:.0}%, down {:.0}%; stopped short {:.0}%, on it {:.0}%; {:.2} m off line at its centre)",
+             sideways {:.0}%, down {:.0}%; stopped short {:.0}%, on it {:.0}%; {:.2} m off line at its centre; \
+             past it in {:.1} s, tilted up to {:.0} deg on the way)",
             pc(o.passed),
             pc(o.fell),
             pc(o.fell_backward),
@@ -134,7 +135,9 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
             pc(o.fell_collapsed),
             pc(o.short_of_it),
             pc(o.on_it),
-            o.offset_at_centre_m
+            o.offset_at_centre_m,
+            o.time_to_pass_s,
+            o.max_tilt_passed_deg
         );
     }
     for (v, r) in &report.box_clear_rate_by_speed {

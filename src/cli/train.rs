@@ -55,7 +55,9 @@ pub struct TrainRecord {
     pub cores: usize,
     pub obs_dim: usize,
     pub history: Vec<IterStats>,
-    /// The policy a fine-tuning run started from (`--init`), with its own record.
+    /// The policy a fine-tuning run started from (`--init`, or the stage before): its file, config,
+    /// iterations, wall time and, under its own `init`, what it started from, so a staged policy's record holds
+    /// every stage's config.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<serde_json::Value>,
     /// Which stage of how many this was, when the config has further stages.
@@ -180,12 +182,16 @@ fn train_stage(
     };
     if let Some(init) = init {
         let theirs = load_trained(&mut ac, init, env.obs_dim, "--init")?;
-        record.init = Some(serde_json::json!({
+        let mut theirs_json = serde_json::json!({
             "file": init,
             "config": theirs.config,
             "iterations": theirs.iterations_done,
             "wall_s": theirs.wall_s,
-        }));
+        });
+        if let Some(before) = theirs.init {
+            theirs_json["init"] = before;
+        }
+        record.init = Some(theirs_json);
         eprintln!("starting from {} ({} iterations)", init.display(), theirs.iterations_done);
     }
     if resume {

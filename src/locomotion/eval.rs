@@ -177,6 +177,13 @@ pub struct Passage {
     /// base from the line they started on, there, m (how far off its straight course the robot got; in the
     /// navigation stage's jump-over a run fails beyond 0.2 m from the box's centre point). 0 when none did.
     pub offset_at_centre_m: f32,
+    /// Over the robots that passed: the mean time from the start until the base first got past the line, s
+    /// (a robot that never slowed down at the protocol's box, at 0.8 m/s, is past its line, 2 m ahead, in
+    /// 2.5 s), ...
+    pub time_to_pass_s: f32,
+    /// ... and the mean of each one's largest trunk tilt on the way, deg (under 60, or it would have fallen).
+    /// Both 0 when none passed.
+    pub max_tilt_passed_deg: f32,
 }
 
 /// Which way a trunk went over, by where its z axis points in its heading frame, or `Collapsed`: down with the
@@ -228,7 +235,8 @@ fn passage<T: VelocityTracker + Clone>(
     let start = standing_start(setup, 0.0, 0.0);
     let (mut fell, mut failed) = (vec![None::<FallKind>; n], vec![false; n]);
     let mut offset = vec![None::<f32>; n];
-    let w = run_world(setup, scene, tracker, start, cmd, seconds, false, seed, |w, i, _| {
+    let (mut past_at, mut max_tilt) = (vec![None::<f32>; n], vec![0f32; n]);
+    let w = run_world(setup, scene, tracker, start, cmd, seconds, false, seed, |w, i, t| {
         let s = w.state(i);
         if fell[i].is_none() {
             fell[i] = fall(&s);
@@ -238,9 +246,14 @@ fn passage<T: VelocityTracker + Clone>(
         if offset[i].is_none() && fell[i].is_none() && p.x >= at.centre_x_m {
             offset[i] = Some((p.y - start.translation.y).abs());
         }
+        if past_at[i].is_none() && p.x > at.pass_x_m {
+            past_at[i] = Some(t);
+        }
+        max_tilt[i] = max_tilt[i].max(tilt(s.world_from_base.rotation).to_degrees());
     });
     // Counts per outcome: passed, fell, failed, short of it, on it.
     let mut count = [0usize; 5];
+    let (mut pass_times, mut pass_tilts) = (Vec::new(), Vec::new());
     for i in 0..n {
         let x = w.state(i).world_from_base.translation.x;
         let slot = if fell[i].is_some() {
@@ -255,7 +268,12 @@ fn passage<T: VelocityTracker + Clone>(
             4
         };
         count[slot] += 1;
+        if slot == 0 {
+            pass_times.extend(past_at[i]);
+            pass_tilts.push(max_tilt[i]);
+        }
     }
+    let mean = |v: &[f32]| if v.is_empty() { 0.0 } else { v.iter().sum::<f32>() / v.len() as f32 };
     let share = |k: usize| count[k] as f32 / n as f32;
     let fell_as = |kind: FallKind| fell.iter().filter(|f| **f == Some(kind)).count() as f32 / n as f32;
     let offsets: Vec<f32> = offset.iter().flatten().copied().collect();
@@ -269,7 +287,9 @@ fn passage<T: VelocityTracker + Clone>(
         fell_forward: fell_as(FallKind::Forward),
         fell_sideways: fell_as(FallKind::Sideways),
         fell_collapsed: fell_as(FallKind::Collapsed),
-        offset_at_centre_m: if offsets.is_empty() { 0.0 } else { offsets.iter().sum::<f32>() / offsets.len() as f32 },
+        offset_at_centre_m: mean(&offsets),
+        time_to_pass_s: mean(&pass_times),
+        max_tilt_passed_deg: mean(&pass_tilts),
     }
 }
 
@@ -452,5 +472,26 @@ mod tests {
         // Within 60 deg of level: the base came down on its legs; at standing height it has not fallen.
         assert_eq!(fall_kind(heading * Quat::from_rotation_y(deg(30.0))), Some(FallKind::Collapsed));
         assert_eq!(fall(&state(heading * Quat::from_rotation_y(deg(30.0)), 0.3)), None);
+    }
+
+    #[test]
+    fn a_passage_times_the_robots_that_get_past_the_line() {
+        use crate::config::{self, RobotConfig};
+        use crate::locomotion::trot::{TrotController, TrotParams};
+        let robot = config::load::<RobotConfig>(None, &[]).unwrap().value;
+        let sim = config::load::<SimConfig>(None, &[]).unwrap().value;
+        let model = std::sync::Arc::new(crate::robot::load(&robot).unwrap());
+        let setup = EvalSetup { sim: &sim, robot: &robot, model: model.clone(), robots: 1, seed: 0 };
+        let trot = TrotController::new(&model, TrotParams::for_sim(&sim));
+        let line = |pass_x_m: f32| Stations { near_x_m: pass_x_m - 0.5, centre_x_m: pass_x_m - 0.3, pass_x_m };
+        // Flat ground, 0.8 m/s: the line 1 m ahead is passed after about 1 / 0.8 s, level all the way.
+        let flat = SceneConfig::default();
+        let p = passage(&setup, &trot, &flat, 0.8, 3.0, 0, line(1.0), |_, _| false);
+        assert_eq!(p.passed, 1.0, "{p:?}");
+        assert!((1.0..2.5).contains(&p.time_to_pass_s), "{p:?}");
+        assert!(p.max_tilt_passed_deg < 15.0, "{p:?}");
+        // A line it does not reach: nobody passed, so neither figure has robots to average.
+        let p = passage(&setup, &trot, &flat, 0.8, 3.0, 0, line(20.0), |_, _| false);
+        assert_eq!((p.passed, p.short_of_it, p.time_to_pass_s, p.max_tilt_passed_deg), (0.0, 1.0, 0.0, 0.0), "{p:?}");
     }
 }

@@ -162,23 +162,29 @@ fn train_then_eval_a_policy() {
     let record = |name: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
     };
-    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
+    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}, \
+                  {iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
     let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2", "--tset", stages];
     args.extend(small);
     let o = lure(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("iter     2/2") && stderr(&o).contains("stage 2/2"), "{}", stderr(&o));
-    // Stage 1 beside the policy; stage 2 started from it with its override.
+    assert!(stderr(&o).contains("iter     2/2") && stderr(&o).contains("stage 3/3"), "{}", stderr(&o));
+    // Stages 1 and 2 beside the policy; each later stage started from the one before with its override, and
+    // the last one's record holds the whole chain.
     let first = record("p.stage1.safetensors.json");
     assert_eq!((first["iterations_done"].as_u64(), first["stage"][0].as_u64()), (Some(2), Some(1)));
-    let second = record("p.safetensors.json");
+    let second = record("p.stage2.safetensors.json");
     assert_eq!(second["iterations_done"], 1);
     assert_eq!(second["config"]["ppo"]["learning_rate"], 0.0001);
     assert!(second["init"]["file"].as_str().unwrap().ends_with("p.stage1.safetensors"), "{second}");
+    let third = record("p.safetensors.json");
+    assert!(third["init"]["file"].as_str().unwrap().ends_with("p.stage2.safetensors"), "{third}");
+    assert!(third["init"]["init"]["file"].as_str().unwrap().ends_with("p.stage1.safetensors"), "{third}");
+    assert_eq!(third["init"]["init"]["iterations"], 2);
     // With the obstacle curriculum on, the checkpoint keeps every robot's level (stage 1 had it off).
-    assert_eq!(second["curriculum_levels"].as_array().map(Vec::len), Some(4), "{second}");
+    assert_eq!(third["curriculum_levels"].as_array().map(Vec::len), Some(4), "{third}");
     assert!(first.get("curriculum_levels").is_none(), "{first}");
-    // Resuming a longer run: stage 1 goes on to 3 iterations, stage 2 to 2.
+    // Resuming a longer run of two stages: stage 1 goes on to 3 iterations, the last stage (the policy) to 2.
     let stages = "stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
     let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--tset", stages, "--resume"];
     args.extend(small);

@@ -95,13 +95,20 @@ fn the_tracker_config_s_stages_are_the_shipped_tracker_s() {
     let record: serde_json::Value =
         serde_json::from_slice(&std::fs::read(repo().join("assets/policies/tracker.safetensors.json")).unwrap())
             .unwrap();
-    let last: TrackerTrainConfig = serde_json::from_value(record["config"].clone()).unwrap();
-    let first: TrackerTrainConfig = serde_json::from_value(record["init"]["config"].clone()).unwrap();
-    assert_eq!(stages.len(), 2);
-    assert_eq!(stages[0], first, "stage 1");
-    assert_eq!(stages[1], last, "stage 2");
-    assert_eq!(record["init"]["iterations"].as_u64(), Some(stages[0].iterations as u64));
-    assert_eq!(record["iterations_done"].as_u64(), Some(stages[1].iterations as u64));
+    // The last stage's record; under `init`, the stage before's, and so on down to stage 1.
+    let mut chain = vec![&record];
+    while let Some(before) = chain.last().unwrap().get("init") {
+        chain.push(before);
+    }
+    chain.reverse();
+    assert_eq!(stages.len(), chain.len(), "stages in the config, stages in the record");
+    for (k, (stage, rec)) in stages.iter().zip(&chain).enumerate() {
+        let trained: TrackerTrainConfig = serde_json::from_value(rec["config"].clone()).unwrap();
+        assert_eq!(*stage, trained, "stage {}", k + 1);
+        let iterations = rec.get("iterations_done").or(rec.get("iterations")).and_then(|v| v.as_u64());
+        assert_eq!(iterations, Some(stage.iterations as u64), "stage {}", k + 1);
+    }
+    assert_eq!(stages.len(), 3);
 }
 
 #[test]
