@@ -19,9 +19,9 @@ pub struct NavConfig {
     /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
     pub previous_goal: bool,
     /// The policy also reads the seconds since the verbal command in force was given (the command's clock:
-    /// where along the demonstration the goal should be). Default true: on the default data set, three
-    /// seeds each, LURE's navigation error fell from 0.234 to 0.174 m and its success rose from 0.894 to
-    /// 0.903, DAgger's from 0.222 to 0.173 m and 0.906 to 0.924 (README, "Navigation").
+    /// where along the demonstration the goal should be). Default true: on D2's data set with D2 (the tracker
+    /// shipped before), three seeds each, LURE's navigation error fell from 0.234 to 0.174 m and its success
+    /// rose from 0.894 to 0.903, DAgger's from 0.222 to 0.173 m and 0.906 to 0.924 (README, "Navigation").
     pub command_clock: bool,
     /// Standardise each input (minus its mean over the training demonstrations, divided by its standard
     /// deviation, at least `min_input_std`), the statistics saved with the policy. Default true.

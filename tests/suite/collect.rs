@@ -13,16 +13,7 @@ fn synthetic_episodes_meet_their_scenarios_criteria() {
     for scenario in ["stop", "go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"] {
         let out = dir.path().join(format!("{scenario}.mcap"));
         let o = Command::new(env!("CARGO_BIN_EXE_lure"))
-            .args([
-                "collect",
-                "--synthetic",
-                "--scenario",
-                scenario,
-                "--episodes",
-                "1",
-                "--subject",
-                "1",
-            ])
+            .args(["collect", "--synthetic", "--scenario", scenario, "--episodes", "1", "--subject", "1"])
             .arg("--out")
             .arg(&out)
             .current_dir(repo())
