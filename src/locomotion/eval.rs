@@ -383,12 +383,11 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             / n as f32;
 
     // Boxes across the path.
-    let box_x = BOX_X_M;
     let box_rate = |h: f32, speed: f32| {
         let scene = box_scene(h);
         // 8 s, or long enough to get past the box at a slow speed.
-        let seconds = ((box_x + 2.0) / speed + 2.0).max(8.0);
-        let at = Stations { near_x_m: box_x - 0.15, centre_x_m: box_x, pass_x_m: box_x + 0.5 };
+        let seconds = ((BOX_X_M + 2.0) / speed + 2.0).max(8.0);
+        let at = Stations { near_x_m: BOX_X_M - 0.15, centre_x_m: BOX_X_M, pass_x_m: BOX_X_M + 0.5 };
         passage(setup, tracker, &scene, speed, seconds, setup.seed + 200, at, |_, _| false)
     };
     let box_outcomes: BTreeMap<String, Passage> =
