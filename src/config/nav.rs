@@ -83,6 +83,11 @@ pub struct NavConfig {
     /// along the start's heading and across it stretched by its own factor. 1: one factor for the scene.
     /// Default 3.
     pub terrain_tiles: usize,
+    /// The share of training episodes (per round) whose scene is instead scaled by one factor throughout,
+    /// drawn from `terrain_scale` as the tiles' are: the evaluation's instances (V-C) scale the whole scene
+    /// by 0.8-1.2, which a 3 x 3 tiling, its tiles' footprint scales the geometric means of two draws, seldom
+    /// reaches. Default 0.5.
+    pub terrain_uniform_share: f32,
     /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
     /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
     /// and the scene's obstacles. Default 0: the default data set's sessions have none, and with 2 LURE's
@@ -134,6 +139,7 @@ impl Default for NavConfig {
             push_interval_s: 3.0,
             terrain_scale: [0.75, 1.25],
             terrain_tiles: 3,
+            terrain_uniform_share: 0.5,
             distractors_max: 0,
             distractor_clearance_m: 0.8,
             distractor_size_m: [0.2, 0.5],
@@ -165,6 +171,7 @@ impl ConfigFile for NavConfig {
             ("cue_probability", self.cue_probability),
             ("modality_dropout", self.modality_dropout),
             ("holdout", self.holdout),
+            ("terrain_uniform_share", self.terrain_uniform_share),
         ] {
             if !(0.0..=1.0).contains(&p) {
                 return bad(k, "expected a probability in [0, 1]");

@@ -101,7 +101,12 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let h = rng.uniform(0.10, 0.15);
             obstacles.push(ObstacleConfig::Box { position_m: [bx, 0.0], size_m: [0.3, 1.0, h], yaw_rad: 0.0 });
             let person = p(bx + rng.uniform(2.2, 2.8), side * rng.uniform(0.5, 0.9));
-            (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None, 0.6)
+            // The handler leads the robot over the box at a run: the rod 1.05 m ahead asks the planner for its
+            // full 1 m/s. At the walking pace of the other scenarios (0.6 m/s), the shipped tracker cleared the
+            // box on about half the tries (the default data set re-did 51 failed tries, 5 with 1.05 m) and the
+            // local expert, replaying the demonstrations at the protocol's terrain scales, jumped over in 0.75
+            // of the runs (0.54 at x0.8; with 1.05 m, 0.87 and 0.83).
+            (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None, 1.05)
         }
         "zigzag" => {
             // Wide enough to weave through at the protocol's smallest scale (0.75): tires 1.7-1.9 m apart

@@ -55,6 +55,16 @@ impl TerrainScaling {
         TerrainScaling::Tiles { u, v }
     }
 
+    /// A training episode's scaling: with probability `uniform_share` one factor for the whole scene (as the
+    /// evaluation's instances), else [`TerrainScaling::tiles`]; each factor drawn uniformly from `range`.
+    pub fn draw(n: usize, range: [f32; 2], uniform_share: f32, rng: &mut Rng) -> Self {
+        // No draw at 0: the same random sequence as tiles alone.
+        if uniform_share > 0.0 && rng.unit() < uniform_share {
+            return TerrainScaling::Uniform(rng.in_range(range));
+        }
+        Self::tiles(n, range, rng)
+    }
+
     /// The mean factor (what a uniform scaling of the same scene would be).
     pub fn mean(&self) -> f32 {
         match self {
@@ -590,6 +600,34 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn a_share_of_training_scenes_is_scaled_by_one_factor() {
+        let mut rng = Rng::seed(9);
+        let drawn: Vec<TerrainScaling> =
+            (0..2000).map(|_| TerrainScaling::draw(3, [0.75, 1.25], 0.5, &mut rng)).collect();
+        let uniform: Vec<f32> = drawn
+            .iter()
+            .filter_map(|s| match s {
+                TerrainScaling::Uniform(f) => Some(*f),
+                _ => None,
+            })
+            .collect();
+        let share = uniform.len() as f32 / drawn.len() as f32;
+        assert!((share - 0.5).abs() < 0.05, "share {share}");
+        assert!(uniform.iter().all(|f| (0.75..=1.25).contains(f)));
+        // The whole range is drawn: a tenth of the uniform scenes at or below the evaluation's 0.8.
+        let low = uniform.iter().filter(|f| **f <= 0.8).count() as f32 / uniform.len() as f32;
+        assert!((low - 0.1).abs() < 0.04, "{low}");
+        // The extremes: 0 and 1 give only tiles, only single factors.
+        assert!(
+            (0..50)
+                .all(|_| !matches!(TerrainScaling::draw(3, [0.75, 1.25], 0.0, &mut rng), TerrainScaling::Uniform(_)))
+        );
+        assert!(
+            (0..50).all(|_| matches!(TerrainScaling::draw(3, [0.75, 1.25], 1.0, &mut rng), TerrainScaling::Uniform(_)))
+        );
     }
 
     #[test]

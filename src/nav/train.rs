@@ -175,7 +175,7 @@ pub(super) fn on_policy(
             let seed = seed ^ (k as u64).wrapping_mul(0x9e37_79b9);
             let mut r = Rng::seed(seed);
             let scaling = if augment {
-                TerrainScaling::tiles(cfg.terrain_tiles, cfg.terrain_scale, &mut r)
+                TerrainScaling::draw(cfg.terrain_tiles, cfg.terrain_scale, cfg.terrain_uniform_share, &mut r)
             } else {
                 TerrainScaling::Uniform(1.0)
             };

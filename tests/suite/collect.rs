@@ -9,7 +9,7 @@ fn synthetic_episodes_meet_their_scenarios_criteria() {
     let dir = tempfile::tempdir().unwrap();
     // The robot is driven by the shipped learned tracker; a failed demonstration is re-done with a new layout,
     // up to the default 6 tries (`--tries`), as when the default data set is collected (the shipped tracker
-    // needs 3 for this subject's first jump-over: it clears the box at the rod's walking pace about half the time).
+    // needed 3 tries for this subject's first jump-over when the rod led the robot over the box at a walk).
     for scenario in ["stop", "go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"] {
         let out = dir.path().join(format!("{scenario}.mcap"));
         let o = Command::new(env!("CARGO_BIN_EXE_lure"))
