@@ -84,9 +84,9 @@ pub struct NavConfig {
     /// Default 3.
     pub terrain_tiles: usize,
     /// The share of training episodes (per round) whose scene is instead scaled by one factor throughout,
-    /// drawn from `terrain_scale` as the tiles' are: the evaluation's instances (V-C) scale the whole scene
-    /// by 0.8-1.2, which a 3 x 3 tiling, its tiles' footprint scales the geometric means of two draws, seldom
-    /// reaches. Default 0.5.
+    /// drawn from `terrain_scale` as the tiles' are. The evaluation's instances (V-C) scale the whole scene
+    /// by 0.8-1.2; a 3 x 3 tiling seldom does, since a tile's footprint scale is the geometric mean of two
+    /// draws. Default 0.5 (0: tiles alone, the paper's).
     pub terrain_uniform_share: f32,
     /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
     /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
