@@ -59,10 +59,8 @@ impl TerrainScaling {
     /// evaluation's instances), else [`TerrainScaling::tiles`]; each factor drawn uniformly from `range`.
     pub fn draw(n: usize, range: [f32; 2], uniform_share: f32, rng: &mut Rng) -> Self {
         // No draw at 0: the same random sequence as tiles alone.
-        if uniform_share > 0.0 && rng.unit() < uniform_share {
-            return TerrainScaling::Uniform(rng.in_range(range));
-        }
-        Self::tiles(n, range, rng)
+        let uniform = uniform_share > 0.0 && rng.unit() < uniform_share;
+        Self::tiles(if uniform { 1 } else { n }, range, rng)
     }
 
     /// The mean factor (what a uniform scaling of the same scene would be).
