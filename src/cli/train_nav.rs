@@ -44,11 +44,14 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     // GAIL's training loss is its adversarial (generator) loss, not a squared distance.
     let train_loss_unit = if a.method == Method::Gail { "(generator, nats)" } else { "m^2" };
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, Some(checkpoint), |r: &Round| {
-        let held = if r.held_share.is_finite() {
+        let mut held = if r.held_share.is_finite() {
             format!(", cueing held {:.0}% of the steps", 100.0 * r.held_share)
         } else {
             String::new()
         };
+        if r.skipped_cues > 0 {
+            held += &format!(" and skipped {} cues catching up", r.skipped_cues);
+        }
         // GAIL does not roll out the held-out episodes: no on-policy loss to show.
         let on_policy = if r.on_policy_val_loss.is_finite() {
             format!(", {:.4} m^2 (on-policy)", r.on_policy_val_loss)

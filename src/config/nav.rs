@@ -49,6 +49,11 @@ pub struct NavConfig {
     pub reach_when_passed: bool,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
     pub cue_probability: f32,
+    /// Progressive goal cueing also catches up with a robot ahead of the demonstration: when cueing applies,
+    /// the timeline jumps to the cue, among the next this many seconds', where the demonstration's robot was
+    /// nearest it, so a robot that got ahead is not sent back toward a goal behind it. 0: never (the
+    /// timeline then moves one cue a step at most). Default 0.
+    pub catch_up_s: f32,
     /// Gesture keypoint noise, m (paper: N(0, 0.01)). Default 0.01.
     pub gesture_noise_m: f32,
     /// Each of gesture and speech dropped with this probability per episode (the ablation). Default 0.
@@ -60,6 +65,10 @@ pub struct NavConfig {
     pub dagger_beta: f32,
     /// Robots per training episode in a DAgger round. Default 4.
     pub robots_per_episode: usize,
+    /// ... shared among this many scenes, each drawn on its own (terrain scaling, distractors), at most one
+    /// per robot: the scales an episode meets in training grow with the scenes, not the robots. 1: every
+    /// robot in one scene.
+    pub scenes_per_episode: usize,
     /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 6.
     pub epochs: usize,
     /// Minibatch size. Default 512.
@@ -124,11 +133,13 @@ impl Default for NavConfig {
             reach_m: 0.6,
             reach_when_passed: true,
             cue_probability: 0.5,
+            catch_up_s: 0.0,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
             dagger_iterations: 8,
             dagger_beta: 0.5,
             robots_per_episode: 4,
+            scenes_per_episode: 1,
             epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
@@ -167,6 +178,9 @@ impl ConfigFile for NavConfig {
         if self.batch == 0 || self.robots_per_episode == 0 || self.eval_robots == 0 {
             return bad("batch", "batch, robots_per_episode and eval_robots must be at least 1");
         }
+        if self.scenes_per_episode == 0 {
+            return bad("scenes_per_episode", "expected at least one scene");
+        }
         for (k, p) in [
             ("cue_probability", self.cue_probability),
             ("modality_dropout", self.modality_dropout),
@@ -176,6 +190,9 @@ impl ConfigFile for NavConfig {
             if !(0.0..=1.0).contains(&p) {
                 return bad(k, "expected a probability in [0, 1]");
             }
+        }
+        if !(self.catch_up_s >= 0.0 && self.catch_up_s <= 600.0) {
+            return bad("catch_up_s", "expected seconds in [0, 600]");
         }
         if !(self.expert_path_s >= 0.0 && self.expert_path_s <= 600.0) {
             return bad("expert_path_s", "expected seconds in [0, 600]");

@@ -143,8 +143,13 @@ pub struct Cueing {
     /// The goal also counts as reached once the robot is past where the demonstration's robot was, along
     /// the way that robot went on (a robot ahead of the demonstration is not held back).
     pub reach_when_passed: bool,
+    /// A robot ahead of the demonstration is caught up with: when cueing applies, the timeline jumps to the
+    /// cue, among the next this many seconds', where the demonstration's robot was nearest it (0: never).
+    pub catch_up_s: f32,
     /// Steps the cue was held.
     pub held_steps: u64,
+    /// Cues skipped catching up.
+    pub skipped_cues: u64,
 }
 
 /// How far the demonstration's robot must have gone on from a cue for its direction of travel to count, m.
@@ -152,7 +157,34 @@ const HEADING_MIN_M: f32 = 0.05;
 
 impl Cueing {
     pub fn new(probability: f32, reach_m: f32) -> Self {
-        Self { index: 0, probability, reach_m, reach_when_passed: false, held_steps: 0 }
+        Self {
+            index: 0,
+            probability,
+            reach_m,
+            reach_when_passed: false,
+            catch_up_s: 0.0,
+            held_steps: 0,
+            skipped_cues: 0,
+        }
+    }
+
+    /// [`Cueing::new`], catching up with a robot ahead of the demonstration ([`Cueing::catch_up_s`]).
+    pub fn catching_up(mut self, seconds: f32) -> Self {
+        self.catch_up_s = seconds.max(0.0);
+        self
+    }
+
+    /// The cue from `index` on, within [`Cueing::catch_up_s`] of it, where the demonstration's robot was
+    /// nearest `robot`: the first within [`HEADING_MIN_M`] of the nearest (where the demonstration's robot
+    /// stood, the first cue it stood there).
+    fn nearest_ahead(&self, timeline: &Timeline, robot: Vec3) -> usize {
+        let flat = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
+        let Some(from) = timeline.cues.get(self.index) else { return self.index };
+        let until = from.t_ns.saturating_add((f64::from(self.catch_up_s) * 1e9) as u64);
+        let dist = |c: &Cue| c.robot.map_or(f32::INFINITY, |at| flat(at).distance(flat(robot)));
+        let window = || timeline.cues.iter().enumerate().skip(self.index).take_while(|(_, c)| c.t_ns <= until);
+        let nearest = window().map(|(_, c)| dist(c)).fold(f32::INFINITY, f32::min);
+        window().find(|(_, c)| dist(c) <= nearest + HEADING_MIN_M).map_or(self.index, |(k, _)| k)
     }
 
     /// [`Cueing::new`], with a cue also reached once the robot is past it ([`Cueing::reach_when_passed`]).
@@ -180,7 +212,9 @@ impl Cueing {
     /// has made the cue's progress (is within `reach_m` of where the demonstration's robot was then, or with
     /// `reach_when_passed` past it; of the goal when that is not known: the rod leads the robot, so the goal
     /// itself is reached only at the end);
-    /// otherwise (and once reached) the timeline moves on by one sample. Returns whether it has ended.
+    /// otherwise (and once reached) the timeline moves on by one sample, or, catching up
+    /// ([`Cueing::catch_up_s`]) when cueing applies, to the cue past where the demonstration's robot was
+    /// nearest the robot. Returns whether it has ended.
     pub fn advance(&mut self, timeline: &Timeline, robot: Vec3, rng: &mut Rng) -> bool {
         let Some(cue) = timeline.cues.get(self.index) else { return true };
         let target = cue.robot.unwrap_or(cue.goal);
@@ -192,6 +226,10 @@ impl Cueing {
         };
         if cue_now && far() {
             self.held_steps += 1;
+        } else if cue_now && self.catch_up_s > 0.0 {
+            let next = (self.nearest_ahead(timeline, robot) + 1).max(self.index + 1);
+            self.skipped_cues += (next - self.index - 1) as u64;
+            self.index = next;
         } else {
             self.index += 1;
         }
@@ -365,6 +403,43 @@ mod tests {
         let mut behind = Cueing::new(1.0, 0.15).passing(true);
         behind.advance(&tl, Vec3::new(-1.0, 0.0, 0.3), &mut rng);
         assert_eq!(behind.index, 0);
+    }
+
+    #[test]
+    fn catching_up_jumps_to_where_the_demonstration_was_nearest_a_robot_ahead() {
+        // The recorded robot stands at the origin for 1 s (the command), then walks +x at 0.6 m/s.
+        let mut tl = line(40);
+        for (k, c) in tl.cues.iter_mut().enumerate() {
+            c.robot = Some(Vec3::new(0.06 * k.saturating_sub(10) as f32, 0.0, 0.0));
+        }
+        let mut rng = Rng::seed(1);
+        // At the start, a robot standing where the recording's stood skips none of the command.
+        let mut c = Cueing::new(1.0, 0.6).passing(true).catching_up(2.0);
+        c.advance(&tl, Vec3::ZERO, &mut rng);
+        assert_eq!((c.index, c.skipped_cues), (1, 0));
+        // Walking, a robot 0.6 m ahead of the recording's (cue 15 at x = 0.3; it was at 0.9 at cue 25) is
+        // caught up with: the next cue is the one after 25.
+        c.index = 15;
+        c.advance(&tl, Vec3::new(0.9, 0.0, 0.3), &mut rng);
+        assert_eq!((c.index, c.skipped_cues), (26, 10));
+        // No further than the window, here the end (cue 39, x = 1.74): the timeline has ended.
+        assert!(c.advance(&tl, Vec3::new(5.0, 0.0, 0.3), &mut rng));
+        assert_eq!((c.index, c.skipped_cues), (40, 23));
+        // A robot behind is not moved on by catching up (it is held, as without).
+        let mut behind = Cueing::new(1.0, 0.6).passing(true).catching_up(2.0);
+        behind.index = 30;
+        behind.advance(&tl, Vec3::new(0.0, 0.0, 0.3), &mut rng);
+        assert_eq!((behind.index, behind.held_steps), (30, 1));
+        // Without catching up, the robot ahead moves on one cue a step.
+        let mut plain = Cueing::new(1.0, 0.6).passing(true);
+        plain.index = 15;
+        plain.advance(&tl, Vec3::new(0.9, 0.0, 0.3), &mut rng);
+        assert_eq!(plain.index, 16);
+        // Nor when cueing does not apply this step: the clock.
+        let mut clock = Cueing::new(0.0, 0.6).passing(true).catching_up(2.0);
+        clock.index = 15;
+        clock.advance(&tl, Vec3::new(0.9, 0.0, 0.3), &mut rng);
+        assert_eq!(clock.index, 16);
     }
 
     #[test]

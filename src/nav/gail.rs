@@ -139,6 +139,7 @@ pub fn train_gail(
             val_loss: loss(&policy, &val)?,
             on_policy_val_loss: f32::NAN,
             held_share: f32::NAN,
+            skipped_cues: 0,
             wall_s: t0.elapsed().as_secs_f64(),
             rollout_s: 0.0,
             fit_s: 0.0,

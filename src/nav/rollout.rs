@@ -331,6 +331,8 @@ pub struct RolloutOut {
     /// Robot-steps in all, and those in which progressive goal cueing held the timeline.
     pub steps: u64,
     pub held_steps: u64,
+    /// Cues skipped catching up with robots ahead of the demonstration ([`Cueing::catch_up_s`]).
+    pub skipped_cues: u64,
 }
 
 struct Goals(Vec<Option<Vec3>>);
@@ -374,8 +376,13 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     }
     let trackers = (0..n).map(|_| (rs.tracker)()).collect::<anyhow::Result<Vec<_>>>()?;
     let mut lp = ClosedLoop::new(world, trackers, rs.planner.clone());
-    let mut cueing: Vec<Cueing> =
-        (0..n).map(|_| Cueing::new(opt.cue_probability, rs.cfg.reach_m).passing(rs.cfg.reach_when_passed)).collect();
+    let mut cueing: Vec<Cueing> = (0..n)
+        .map(|_| {
+            Cueing::new(opt.cue_probability, rs.cfg.reach_m)
+                .passing(rs.cfg.reach_when_passed)
+                .catching_up(rs.cfg.catch_up_s)
+        })
+        .collect();
     // Per robot and episode: the wording of each command, and which modalities are dropped.
     let mut wording: Vec<HashMap<String, String>> = vec![HashMap::new(); n];
     let drop: Vec<(bool, bool)> = rngs
@@ -393,6 +400,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         touched_obstacle: vec![false; n],
         steps: 0,
         held_steps: 0,
+        skipped_cues: 0,
     };
     let has_tires = ep.obstacles.iter().any(|(o, _)| matches!(o, ObstacleConfig::Tire { .. }));
     let zeros = vec![0.0f32; rs.layout.text_dim];
@@ -498,6 +506,7 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         }
     }
     out.held_steps = cueing.iter().map(|c| c.held_steps).sum();
+    out.skipped_cues = cueing.iter().map(|c| c.skipped_cues).sum();
     Ok(out)
 }
 

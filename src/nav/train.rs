@@ -117,6 +117,10 @@ pub struct Round {
     /// the paper: the waiting fades out as the policy improves). NaN without cueing or rollouts.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub held_share: f32,
+    /// Cues the round's rollouts skipped catching up with robots ahead of the demonstration (LURE with
+    /// `catch_up_s` > 0).
+    #[serde(default)]
+    pub skipped_cues: u64,
     pub wall_s: f64,
     /// Where the round's time went, s: rolling the policy out (and labelling), fitting, and validating
     /// (both losses). 0 for GAIL, and in checkpoints written before they were recorded.
@@ -142,6 +146,7 @@ impl Round {
             val_loss,
             on_policy_val_loss,
             held_share: f32::NAN,
+            skipped_cues: 0,
             wall_s: 0.0,
             rollout_s: 0.0,
             fit_s: 0.0,
@@ -154,6 +159,37 @@ impl Round {
 pub(super) struct OnPolicy {
     pub data: Dataset,
     pub held_share: f32,
+    pub skipped_cues: u64,
+}
+
+/// One scene of a round's rollouts: which episode, which of its scenes, and how many robots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SceneJob {
+    episode: usize,
+    scene: usize,
+    robots: usize,
+}
+
+/// Each of `episodes` rolled out by `robots` robots shared as evenly as possible among `scenes` scenes (at
+/// least one robot each, so at most `robots` scenes).
+fn scene_jobs(episodes: usize, robots: usize, scenes: usize) -> Vec<SceneJob> {
+    let robots = robots.max(1);
+    let scenes = scenes.clamp(1, robots);
+    (0..episodes)
+        .flat_map(|episode| {
+            (0..scenes).map(move |scene| SceneJob {
+                episode,
+                scene,
+                robots: robots / scenes + usize::from(scene < robots % scenes),
+            })
+        })
+        .collect()
+}
+
+/// The seed of an episode's scene in a round seeded `seed`: scene 0's is what the episode's one scene drew
+/// before scenes were shared out, so one scene per episode rolls out as it did.
+fn scene_seed(seed: u64, episode: usize, scene: usize) -> u64 {
+    seed ^ (episode as u64).wrapping_mul(0x9e37_79b9) ^ (scene as u64).wrapping_mul(0x85eb_ca6b_c2b2_ae35)
 }
 
 /// The policy rolled out (with `cue` cueing, no augmentation) over `episodes`, every visited state
@@ -168,11 +204,18 @@ pub(super) fn on_policy(
     seed: u64,
 ) -> anyhow::Result<OnPolicy> {
     let cfg = rs.cfg;
-    let sets: Vec<anyhow::Result<RolloutOut>> = episodes
+    // With augmentation, each episode's robots are shared among its scenes; without, one robot in the
+    // recorded scene.
+    let jobs = if augment {
+        scene_jobs(episodes.len(), cfg.robots_per_episode, cfg.scenes_per_episode)
+    } else {
+        scene_jobs(episodes.len(), 1, 1)
+    };
+    let sets: Vec<anyhow::Result<RolloutOut>> = jobs
         .par_iter()
-        .enumerate()
-        .map(|(k, &&(scene, e, ref name))| {
-            let seed = seed ^ (k as u64).wrapping_mul(0x9e37_79b9);
+        .map(|job| {
+            let (scene, e, name) = episodes[job.episode];
+            let seed = scene_seed(seed, job.episode, job.scene);
             let mut r = Rng::seed(seed);
             let scaling = if augment {
                 TerrainScaling::draw(cfg.terrain_tiles, cfg.terrain_scale, cfg.terrain_uniform_share, &mut r)
@@ -184,7 +227,7 @@ pub(super) fn on_policy(
                 ep.add_distractors(cfg, &mut r);
             }
             let opt = RolloutOptions {
-                robots: if augment { cfg.robots_per_episode } else { 1 },
+                robots: job.robots,
                 cue_probability: cue,
                 augment,
                 vary_robots: false,
@@ -197,15 +240,16 @@ pub(super) fn on_policy(
         })
         .collect();
     let mut data = Dataset::new(rs.layout.input_dim());
-    let (mut steps, mut held) = (0u64, 0u64);
+    let (mut steps, mut held, mut skipped_cues) = (0u64, 0u64, 0u64);
     for s in sets {
         let s = s?;
         data.extend(s.data);
         steps += s.steps;
         held += s.held_steps;
+        skipped_cues += s.skipped_cues;
     }
     let held_share = if cue > 0.0 && steps > 0 { held as f32 / steps as f32 } else { f32::NAN };
-    Ok(OnPolicy { data, held_share })
+    Ok(OnPolicy { data, held_share, skipped_cues })
 }
 
 /// An episode to train or evaluate on: its scene, itself and its name.
@@ -360,7 +404,7 @@ pub fn train(
     let n_rounds = cfg.dagger_iterations.max(1);
     for round in done..n_rounds {
         let mut rng = Rng::fork(cfg.seed, 31 + round as u64);
-        let mut held_share = f32::NAN;
+        let (mut held_share, mut skipped_cues) = (f32::NAN, 0);
         let clock = std::time::Instant::now();
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
@@ -368,7 +412,7 @@ pub fn train(
             // DAgger's mixture: the expert drives with probability beta = beta0^round.
             let beta = cfg.dagger_beta.powi(round as i32);
             let got = on_policy(rs, &policy, beta, &train_eps, cue, true, seed)?;
-            held_share = got.held_share;
+            (held_share, skipped_cues) = (got.held_share, got.skipped_cues);
             data.extend(got.data);
             data.cap(cfg.max_rows, &mut rng);
         }
@@ -383,6 +427,7 @@ pub fn train(
             val_loss,
             on_policy_val_loss,
             held_share,
+            skipped_cues,
             wall_s: wall_before + t0.elapsed().as_secs_f64(),
             rollout_s,
             fit_s,
@@ -396,4 +441,30 @@ pub fn train(
         }
     }
     Ok((policy, rounds))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_episode_s_robots_are_shared_out_among_its_scenes() {
+        let robots = |jobs: &[SceneJob]| jobs.iter().map(|j| j.robots).collect::<Vec<_>>();
+        // One scene: every robot in it, as before scenes were shared out.
+        let one = scene_jobs(2, 4, 1);
+        assert_eq!(one, [SceneJob { episode: 0, scene: 0, robots: 4 }, SceneJob { episode: 1, scene: 0, robots: 4 }]);
+        // As many scenes as robots: one robot each.
+        let four = scene_jobs(3, 4, 4);
+        assert_eq!(four.len(), 12);
+        assert!(four.iter().all(|j| j.robots == 1));
+        assert_eq!(four.iter().filter(|j| j.episode == 2).map(|j| j.scene).collect::<Vec<_>>(), [0, 1, 2, 3]);
+        // Uneven: the first scenes take the spare robots; the robots per episode stay the same.
+        assert_eq!(robots(&scene_jobs(1, 5, 3)), [2, 2, 1]);
+        // More scenes than robots: one robot per scene, no empty scene.
+        assert_eq!(robots(&scene_jobs(1, 2, 8)), [1, 1]);
+        // Scene 0 draws what the one scene did; the others draw their own.
+        assert_eq!(scene_seed(7, 3, 0), 7 ^ 3u64.wrapping_mul(0x9e37_79b9));
+        let seeds: std::collections::HashSet<u64> = (0..4).map(|s| scene_seed(7, 3, s)).collect();
+        assert_eq!(seeds.len(), 4);
+    }
 }
