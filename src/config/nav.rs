@@ -52,7 +52,8 @@ pub struct NavConfig {
     /// Progressive goal cueing also catches up with a robot ahead of the demonstration: when cueing applies,
     /// the timeline jumps to the cue, among the next this many seconds', where the demonstration's robot was
     /// nearest it, so a robot that got ahead is not sent back toward a goal behind it. 0: never (the
-    /// timeline then moves one cue a step at most). Default 0.
+    /// timeline then moves one cue a step at most). Default 2 (LURE seed 1 on the default data, 4 scenes per
+    /// episode: navigation error 0.226 -> 0.185 m, success 0.933 -> 0.935, held out 0.876 -> 0.943).
     pub catch_up_s: f32,
     /// Gesture keypoint noise, m (paper: N(0, 0.01)). Default 0.01.
     pub gesture_noise_m: f32,
@@ -67,7 +68,8 @@ pub struct NavConfig {
     pub robots_per_episode: usize,
     /// ... shared among this many scenes, each drawn on its own (terrain scaling, distractors), at most one
     /// per robot: the scales an episode meets in training grow with the scenes, not the robots. 1: every
-    /// robot in one scene.
+    /// robot in one scene. Default 4 (seed 1 on the default data: go-there 0.89 -> 0.95 for DAgger, 0.81 ->
+    /// 0.93 for LURE without catching up; README "Navigation").
     pub scenes_per_episode: usize,
     /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 6.
     pub epochs: usize,
@@ -133,13 +135,13 @@ impl Default for NavConfig {
             reach_m: 0.6,
             reach_when_passed: true,
             cue_probability: 0.5,
-            catch_up_s: 0.0,
+            catch_up_s: 2.0,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
             dagger_iterations: 8,
             dagger_beta: 0.5,
             robots_per_episode: 4,
-            scenes_per_episode: 1,
+            scenes_per_episode: 4,
             epochs: 6,
             batch: 512,
             learning_rate: 1e-3,
