@@ -155,6 +155,10 @@ pub struct Cueing {
 /// How far the demonstration's robot must have gone on from a cue for its direction of travel to count, m.
 const HEADING_MIN_M: f32 = 0.05;
 
+/// Catching up, a later cue is taken only when the demonstration's robot was nearer the robot there than at
+/// every earlier cue by more than this, m: along a stretch where it stood, the first cue it stood there.
+const CATCH_UP_TOLERANCE_M: f32 = 0.05;
+
 impl Cueing {
     pub fn new(probability: f32, reach_m: f32) -> Self {
         Self {
@@ -175,8 +179,7 @@ impl Cueing {
     }
 
     /// The cue from `index` on, within [`Cueing::catch_up_s`] of it, where the demonstration's robot was
-    /// nearest `robot`: the first within [`HEADING_MIN_M`] of the nearest (where the demonstration's robot
-    /// stood, the first cue it stood there).
+    /// nearest `robot`: the first within [`CATCH_UP_TOLERANCE_M`] of the nearest.
     fn nearest_ahead(&self, timeline: &Timeline, robot: Vec3) -> usize {
         let flat = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
         let Some(from) = timeline.cues.get(self.index) else { return self.index };
@@ -184,7 +187,7 @@ impl Cueing {
         let dist = |c: &Cue| c.robot.map_or(f32::INFINITY, |at| flat(at).distance(flat(robot)));
         let window = || timeline.cues.iter().enumerate().skip(self.index).take_while(|(_, c)| c.t_ns <= until);
         let nearest = window().map(|(_, c)| dist(c)).fold(f32::INFINITY, f32::min);
-        window().find(|(_, c)| dist(c) <= nearest + HEADING_MIN_M).map_or(self.index, |(k, _)| k)
+        window().find(|(_, c)| dist(c) <= nearest + CATCH_UP_TOLERANCE_M).map_or(self.index, |(k, _)| k)
     }
 
     /// [`Cueing::new`], with a cue also reached once the robot is past it ([`Cueing::reach_when_passed`]).
