@@ -193,11 +193,10 @@ impl ConfigFile for NavConfig {
                 return bad(k, "expected a probability in [0, 1]");
             }
         }
-        if !(self.catch_up_s >= 0.0 && self.catch_up_s <= 600.0) {
-            return bad("catch_up_s", "expected seconds in [0, 600]");
-        }
-        if !(self.expert_path_s >= 0.0 && self.expert_path_s <= 600.0) {
-            return bad("expert_path_s", "expected seconds in [0, 600]");
+        for (k, t) in [("catch_up_s", self.catch_up_s), ("expert_path_s", self.expert_path_s)] {
+            if !(0.0..=600.0).contains(&t) {
+                return bad(k, "expected seconds in [0, 600]");
+            }
         }
         if !(self.learning_rate > 0.0) || !(self.max_goal_m > 0.0) || !(self.reach_m > 0.0) {
             return bad("learning_rate", "learning_rate, max_goal_m and reach_m must be positive");

@@ -181,10 +181,10 @@ impl Cueing {
     /// The cue from `index` on, within [`Cueing::catch_up_s`] of it, where the demonstration's robot was
     /// nearest `robot`: the first within [`CATCH_UP_TOLERANCE_M`] of the nearest.
     fn nearest_ahead(&self, timeline: &Timeline, robot: Vec3) -> usize {
-        let flat = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
         let Some(from) = timeline.cues.get(self.index) else { return self.index };
         let until = from.t_ns.saturating_add((f64::from(self.catch_up_s) * 1e9) as u64);
-        let dist = |c: &Cue| c.robot.map_or(f32::INFINITY, |at| flat(at).distance(flat(robot)));
+        // On the ground: the recorded base heights do not count.
+        let dist = |c: &Cue| c.robot.map_or(f32::INFINITY, |at| at.truncate().distance(robot.truncate()));
         let window = || timeline.cues.iter().enumerate().skip(self.index).take_while(|(_, c)| c.t_ns <= until);
         let nearest = window().map(|(_, c)| dist(c)).fold(f32::INFINITY, f32::min);
         window().find(|(_, c)| dist(c) <= nearest + CATCH_UP_TOLERANCE_M).map_or(self.index, |(k, _)| k)
