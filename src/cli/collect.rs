@@ -3,7 +3,7 @@
 //! (`human`), the embedded default. Both write the same MCAP schema.
 
 use super::SetupArgs;
-use crate::config::{self, MocapConfig, PlannerConfig};
+use crate::config::{self, MocapConfig, PlannerConfig, SyntheticConfig};
 use crate::geom::{Pose, Vec3};
 use crate::human::{self, SCENARIOS};
 use crate::interaction::verbal::{self, VerbalEvent, VerbalSpec};
@@ -55,6 +55,12 @@ pub struct Args {
     /// Synthetic sessions: the human model, rod handler and robot in the simulator.
     #[arg(long)]
     pub synthetic: bool,
+    /// Synthetic: the rod handler's config [default: configs/synthetic.toml, else the embedded copy].
+    #[arg(long, value_name = "FILE", requires = "synthetic")]
+    pub synthetic_config: Option<PathBuf>,
+    /// Synthetic: override a rod-handler value, e.g. `rod_lead_m.jump-over=0.9`.
+    #[arg(long = "sset", value_name = "KEY=VALUE", requires = "synthetic")]
+    pub synthetic_sets: Vec<String>,
     /// Scenario: one of stop, go-there, come-here, follow-me, come-around, jump-over, zigzag (synthetic: or `all`).
     #[arg(long, default_value = "go-there")]
     pub scenario: String,
@@ -119,6 +125,7 @@ pub const DATASET: [(&str, usize); 3] = [("1", 30), ("2", 3), ("3", 3)];
 fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     let setup = a.setup.load()?;
     let planner = config::load::<PlannerConfig>(None, &[])?.value;
+    let synthetic_cfg = config::load::<SyntheticConfig>(a.synthetic_config.as_deref(), &a.synthetic_sets)?.value;
     let scenarios: Vec<&str> = if a.scenario == "all" || a.dataset {
         SCENARIOS.to_vec()
     } else {
@@ -166,6 +173,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
                     let episode = human::EpisodeSetup {
                         setup: &setup,
                         planner: &planner,
+                        synthetic: &synthetic_cfg,
                         scenario,
                         subject,
                         style: &style,

@@ -14,6 +14,7 @@ mod planner;
 mod robot;
 mod scene;
 mod sim;
+mod synthetic;
 mod tracker;
 
 pub use mocap::{BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis};
@@ -22,6 +23,7 @@ pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
+pub use synthetic::{RodLead, SyntheticConfig};
 pub use tracker::{CurriculumConfig, GaitPrior, PpoConfig, RewardScales, TrackerTrainConfig, TrainStage};
 
 use serde::Serialize;
@@ -193,6 +195,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (TrackerTrainConfig::NAME, TrackerTrainConfig::DEFAULT_PATH),
     (MocapConfig::NAME, MocapConfig::DEFAULT_PATH),
     (NavConfig::NAME, NavConfig::DEFAULT_PATH),
+    (SyntheticConfig::NAME, SyntheticConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -209,6 +212,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         TrackerTrainConfig::NAME => render::<TrackerTrainConfig>(path, sets),
         MocapConfig::NAME => render::<MocapConfig>(path, sets),
         NavConfig::NAME => render::<NavConfig>(path, sets),
+        SyntheticConfig::NAME => render::<SyntheticConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

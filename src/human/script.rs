@@ -4,7 +4,7 @@
 use super::Style;
 use super::body::{Gesture, keypoints};
 use crate::cli::Setup;
-use crate::config::{ObstacleConfig, PlannerConfig, SceneConfig};
+use crate::config::{ObstacleConfig, PlannerConfig, SceneConfig, SyntheticConfig};
 use crate::eval::success;
 use crate::geom::{Pose, Quat, Vec3};
 use crate::locomotion::VelocityTracker;
@@ -19,6 +19,8 @@ use std::path::Path;
 pub struct EpisodeSetup<'a> {
     pub setup: &'a Setup,
     pub planner: &'a PlannerConfig,
+    /// The rod handler (configs/synthetic.toml).
+    pub synthetic: &'a SyntheticConfig,
     pub scenario: &'a str,
     pub subject: &'a str,
     pub style: &'a Style,
@@ -37,12 +39,6 @@ pub struct EpisodeReport {
 
 /// Navigation period, s.
 const DT: f32 = 0.1;
-/// Height the rod's tip is held at, m.
-const ROD_TIP_Z: f32 = 0.35;
-/// The robot has arrived when this close to the path's end, m.
-const ARRIVED_M: f32 = 0.3;
-/// The person gives up waiting after this long, s.
-const LEAD_TIMEOUT_S: f32 = 30.0;
 
 /// A scenario's layout in the world frame.
 struct Plan {
@@ -55,8 +51,6 @@ struct Plan {
     path: Vec<Vec3>,
     /// Follow me: the person walks with this velocity for this long, the robot kept on side `.2`.
     walk: Option<(Vec3, f32, f32)>,
-    /// How far ahead of the robot the rod is held along the path, m.
-    lookahead_m: f32,
 }
 
 /// Layouts are drawn in a frame with the robot at the origin facing +x, then placed in the world.
@@ -65,18 +59,18 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
     let mut obstacles = Vec::new();
     let p = |x: f32, y: f32| Vec3::new(x, y, 0.0);
     let facing = |from: Vec3, to: Vec3| (to.y - from.y).atan2(to.x - from.x);
-    let (person, gesture, path, walk, lookahead) = match scenario {
+    let (person, gesture, path, walk) = match scenario {
         "go-there" => {
             let (r, th) = (rng.uniform(2.5, 4.0), rng.uniform(-0.8, 0.8));
             let target = p(r * th.cos(), r * th.sin());
             let person = p(rng.uniform(0.8, 1.8), -side * rng.uniform(1.2, 2.0));
-            (person, Gesture::Point(target), vec![p(0.0, 0.0), target], None, 0.7)
+            (person, Gesture::Point(target), vec![p(0.0, 0.0), target], None)
         }
         "come-here" => {
             let (r, th) = (rng.uniform(3.0, 4.5), rng.uniform(-0.6, 0.6));
             let person = p(r * th.cos(), r * th.sin());
             let stop_at = person * ((r - 0.7) / r);
-            (person, Gesture::Neutral, vec![p(0.0, 0.0), stop_at], None, 0.7)
+            (person, Gesture::Neutral, vec![p(0.0, 0.0), stop_at], None)
         }
         "follow-me" => {
             // The robot starts on the raised hand's side of the person, who walks ahead.
@@ -84,7 +78,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let speed = rng.uniform(0.4, 0.6);
             let walk_s = rng.uniform(5.0, 8.0);
             let v = Vec3::new(speed, 0.0, 0.0);
-            (person, Gesture::RaiseHand(side), vec![p(0.0, 0.0)], Some((v, walk_s, side)), 0.7)
+            (person, Gesture::RaiseHand(side), vec![p(0.0, 0.0)], Some((v, walk_s, side)))
         }
         "come-around" => {
             let w = rng.uniform(0.8, 1.2);
@@ -94,19 +88,15 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let lane = side * (0.5 * w + 0.5);
             let path = vec![p(0.0, 0.0), p(bx - 0.8, lane), p(bx + 0.8, lane), person + p(-0.7, 0.0)];
             // The person faces the robot: the robot's left is the person's right.
-            (person, Gesture::Sweep(-side), path, None, 0.6)
+            (person, Gesture::Sweep(-side), path, None)
         }
         "jump-over" => {
             let bx = rng.uniform(1.8, 2.4);
             let h = rng.uniform(0.10, 0.15);
             obstacles.push(ObstacleConfig::Box { position_m: [bx, 0.0], size_m: [0.3, 1.0, h], yaw_rad: 0.0 });
             let person = p(bx + rng.uniform(2.2, 2.8), side * rng.uniform(0.5, 0.9));
-            // The handler leads the robot over the box at a run: the rod 1.05 m ahead asks the planner for its
-            // full 1 m/s. At the walking pace of the other scenarios (0.6 m/s), the shipped tracker cleared the
-            // box on about half the tries (the default data set re-did 51 failed tries, 5 with 1.05 m) and the
-            // local expert, replaying the demonstrations at the protocol's terrain scales, jumped over in 0.75
-            // of the runs (0.54 at x0.8; with 1.05 m, 0.87 and 0.83).
-            (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None, 1.05)
+            // The handler leads the robot over the box at a run (configs/synthetic.toml rod_lead_m).
+            (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None)
         }
         "zigzag" => {
             // Wide enough to weave through at the protocol's smallest scale (0.75): tires 1.7-1.9 m apart
@@ -133,12 +123,12 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             }
             path.push(p(xs[2] + 0.9, 0.0));
             let person = p(xs[2] + rng.uniform(1.5, 2.0), -side * rng.uniform(1.0, 1.4));
-            (person, Gesture::ShowDirection(0.0), path, None, 0.5)
+            (person, Gesture::ShowDirection(0.0), path, None)
         }
         // stop: the robot is being led straight ahead when the person stops it.
         _ => {
             let person = p(rng.uniform(2.0, 3.0), side * rng.uniform(1.5, 2.2));
-            (person, Gesture::BothArmsUp, vec![p(0.0, 0.0), p(6.0, rng.uniform(-0.5, 0.5))], None, 0.7)
+            (person, Gesture::BothArmsUp, vec![p(0.0, 0.0), p(6.0, rng.uniform(-0.5, 0.5))], None)
         }
     };
     // Place the layout in the world: a random heading and offset.
@@ -175,7 +165,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
         g => g,
     };
     let walk = walk.map(|(v, s, side)| (q * v, s, side));
-    Plan { obstacles, robot_start, person: person_w, person_yaw, gesture, path, walk, lookahead_m: lookahead }
+    Plan { obstacles, robot_start, person: person_w, person_yaw, gesture, path, walk }
 }
 
 /// The rod handler: holds the rod's tip `lookahead` ahead of the robot along the path.
@@ -249,6 +239,10 @@ enum Phase {
 
 /// Plays and records one episode of `s.scenario` to `path`.
 pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeReport> {
+    let cfg = s.synthetic;
+    let Some(lead_m) = cfg.rod_lead_m.for_scenario(s.scenario) else {
+        anyhow::bail!("`{}` is not a scenario (one of {})", s.scenario, super::SCENARIOS.join(", "))
+    };
     let mut rng = Rng::fork(s.seed, 77);
     let setup = s.setup;
     let plan = plan(s.scenario, &mut rng, setup.robot_cfg.spawn.base_height_m);
@@ -298,7 +292,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         w.verbal(ns(end), &v)?;
         Ok(end)
     };
-    let mut rod = Rod::new(plan.path.clone(), plan.lookahead_m);
+    let mut rod = Rod::new(plan.path.clone(), lead_m);
     let mut phase = Phase::Idle;
     let (mut speech_end, mut lead_start, mut stop_start, mut stop_end) = (f32::MAX, f32::MAX, f32::MAX, f32::MAX);
     let mut person = plan.person;
@@ -334,10 +328,10 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
                 } else if let Some((_, walk_s, _)) = plan.walk {
                     t - lead_start >= walk_s + 1.5
                 } else {
-                    arrived |= (robot - rod.end()).truncate().length() < ARRIVED_M;
+                    arrived |= (robot - rod.end()).truncate().length() < cfg.arrived_m;
                     arrived
                 };
-                if done || t - lead_start > LEAD_TIMEOUT_S {
+                if done || t - lead_start > cfg.lead_timeout_s {
                     arrived = done;
                     phase = Phase::Stopping;
                     stop_start = t + style.reaction_s;
@@ -408,7 +402,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         let t_ns = ns(t);
         w.human(t_ns, &h)?;
         if let Some(g) = held {
-            let tip = [g.x, g.y, ROD_TIP_Z];
+            let tip = [g.x, g.y, cfg.rod_tip_height_m];
             w.rod(t_ns, &RodMsg { tip_m: tip, goal_m: [g.x, g.y, 0.0], tracked: true })?;
         }
         let state = lp.world.state(0);

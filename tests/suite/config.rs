@@ -33,6 +33,7 @@ fn every_config_file_parses_and_round_trips() {
                 "configs/planner.toml" => round_trip::<lure::config::PlannerConfig>(&path),
                 "configs/mocap.toml" => round_trip::<lure::config::MocapConfig>(&path),
                 "configs/nav.toml" => round_trip::<lure::config::NavConfig>(&path),
+                "configs/synthetic.toml" => round_trip::<lure::config::SyntheticConfig>(&path),
                 r if r.starts_with("configs/scenes/") => round_trip::<SceneConfig>(&path),
                 other => panic!("{other}: no config type known for this file; add it to this test"),
             }
