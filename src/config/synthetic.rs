@@ -13,7 +13,13 @@ pub struct SyntheticConfig {
     pub arrived_m: f32,
     /// The person gives up waiting for the robot after this long, s. Default 30.
     pub lead_timeout_s: f32,
-    /// How far ahead of the robot the rod's tip is held along the path, per scenario, m.
+    /// Follow me: the rod's tip is held this far beside the walking person, on the raised hand's side, m.
+    /// Default 0.7.
+    pub follow_beside_m: f32,
+    /// ... and this far behind them, m. Default 0.2.
+    pub follow_behind_m: f32,
+    /// How far ahead of the robot the rod's tip is held along the path, per scenario (follow me's rod follows
+    /// the person instead), m.
     pub rod_lead_m: RodLead,
 }
 
@@ -24,7 +30,6 @@ pub struct RodLead {
     pub stop: f32,
     pub go_there: f32,
     pub come_here: f32,
-    pub follow_me: f32,
     pub come_around: f32,
     pub jump_over: f32,
     pub zigzag: f32,
@@ -32,19 +37,18 @@ pub struct RodLead {
 
 impl RodLead {
     /// Every scenario's lead, named as the scenario.
-    pub fn entries(&self) -> [(&'static str, f32); 7] {
+    pub fn entries(&self) -> [(&'static str, f32); 6] {
         [
             ("stop", self.stop),
             ("go-there", self.go_there),
             ("come-here", self.come_here),
-            ("follow-me", self.follow_me),
             ("come-around", self.come_around),
             ("jump-over", self.jump_over),
             ("zigzag", self.zigzag),
         ]
     }
 
-    /// The lead for `scenario`, if it is one.
+    /// The lead for `scenario`, if it is one led along a path.
     pub fn for_scenario(&self, scenario: &str) -> Option<f32> {
         self.entries().into_iter().find(|(s, _)| *s == scenario).map(|(_, v)| v)
     }
@@ -52,21 +56,20 @@ impl RodLead {
 
 impl Default for RodLead {
     fn default() -> Self {
-        Self {
-            stop: 0.7,
-            go_there: 0.7,
-            come_here: 0.7,
-            follow_me: 0.7,
-            come_around: 0.6,
-            jump_over: 1.05,
-            zigzag: 0.5,
-        }
+        Self { stop: 0.7, go_there: 0.7, come_here: 0.7, come_around: 0.6, jump_over: 1.05, zigzag: 0.5 }
     }
 }
 
 impl Default for SyntheticConfig {
     fn default() -> Self {
-        Self { rod_tip_height_m: 0.35, arrived_m: 0.3, lead_timeout_s: 30.0, rod_lead_m: RodLead::default() }
+        Self {
+            rod_tip_height_m: 0.35,
+            arrived_m: 0.3,
+            lead_timeout_s: 30.0,
+            follow_beside_m: 0.7,
+            follow_behind_m: 0.2,
+            rod_lead_m: RodLead::default(),
+        }
     }
 }
 
@@ -81,11 +84,16 @@ impl ConfigFile for SyntheticConfig {
             ("rod_tip_height_m".to_string(), self.rod_tip_height_m),
             ("arrived_m".to_string(), self.arrived_m),
             ("lead_timeout_s".to_string(), self.lead_timeout_s),
+            ("follow_beside_m".to_string(), self.follow_beside_m),
         ];
         for (k, v) in named.into_iter().chain(leads) {
             if !(v > 0.0 && v.is_finite()) {
                 return Err((k, format!("expected a positive number, got {v}")));
             }
+        }
+        if !(self.follow_behind_m >= 0.0 && self.follow_behind_m.is_finite()) {
+            let v = self.follow_behind_m;
+            return Err(("follow_behind_m".into(), format!("expected a non-negative number, got {v}")));
         }
         Ok(())
     }

@@ -240,9 +240,14 @@ enum Phase {
 /// Plays and records one episode of `s.scenario` to `path`.
 pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeReport> {
     let cfg = s.synthetic;
-    let Some(lead_m) = cfg.rod_lead_m.for_scenario(s.scenario) else {
-        anyhow::bail!("`{}` is not a scenario (one of {})", s.scenario, super::SCENARIOS.join(", "))
-    };
+    anyhow::ensure!(
+        super::SCENARIOS.contains(&s.scenario),
+        "`{}` is not a scenario (one of {})",
+        s.scenario,
+        super::SCENARIOS.join(", ")
+    );
+    // Follow me's rod follows the walking person, not a path (no lead).
+    let lead_m = cfg.rod_lead_m.for_scenario(s.scenario).unwrap_or(0.0);
     let mut rng = Rng::fork(s.seed, 77);
     let setup = s.setup;
     let plan = plan(s.scenario, &mut rng, setup.robot_cfg.spawn.base_height_m);
@@ -364,7 +369,8 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
                 Some((v, _, side)) => {
                     let heading = v.truncate().normalize_or_zero();
                     let left = Vec3::new(-heading.y, heading.x, 0.0);
-                    let target = person + left * (0.7 * side) - Vec3::new(heading.x, heading.y, 0.0) * 0.2;
+                    let target = person + left * (cfg.follow_beside_m * side)
+                        - Vec3::new(heading.x, heading.y, 0.0) * cfg.follow_behind_m;
                     reference.push(target);
                     target
                 }
