@@ -66,7 +66,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         let plots = a.plots.as_ref().map(|d| d.join(&method).join(split_name));
         let scales = &cfg.eval_scales;
         let scenarios = evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, plots.as_deref())?;
-        let (s, e, e2) = averages(&scenarios);
+        let (paper, with_stop) = averages(&scenarios);
         reports.push(NavReport {
             policy: a.policy.display().to_string(),
             method: method.clone(),
@@ -75,9 +75,11 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             robots,
             scales: cfg.eval_scales.clone(),
             scenarios,
-            success_rate: s,
-            navigation_error_m: e,
-            navigation_mse_m2: e2,
+            success_rate: paper.success_rate,
+            navigation_error_m: paper.navigation_error_m,
+            navigation_mse_m2: paper.navigation_mse_m2,
+            average_scenarios: paper.scenarios,
+            with_stop,
             wall_s: t0.elapsed().as_secs_f64(),
         });
     }
@@ -114,9 +116,19 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             }
         }
         eprintln!(
-            "  {:<12} {:>8.3} {:>10.3} {:>10.3}",
-            "average", r.success_rate, r.navigation_error_m, r.navigation_mse_m2
+            "  {:<12} {:>8.3} {:>10.3} {:>10.3}   the paper's: {}",
+            "average",
+            r.success_rate,
+            r.navigation_error_m,
+            r.navigation_mse_m2,
+            if r.average_scenarios.len() < r.scenarios.len() { "all but stop" } else { "every scenario" }
         );
+        if r.with_stop.scenarios.len() > r.average_scenarios.len() {
+            eprintln!(
+                "  {:<12} {:>8.3} {:>10.3} {:>10.3}",
+                "with stop", r.with_stop.success_rate, r.with_stop.navigation_error_m, r.with_stop.navigation_mse_m2
+            );
+        }
     }
     let json = serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?;
     if a.json {

@@ -64,10 +64,14 @@ pub struct NavReport {
     pub robots: usize,
     pub scales: Vec<f32>,
     pub scenarios: BTreeMap<String, ScenarioResult>,
-    /// Mean over scenarios.
+    /// The paper's average: the mean over the scenarios evaluated but stop (`average_scenarios`).
     pub success_rate: f32,
     pub navigation_error_m: f32,
     pub navigation_mse_m2: f32,
+    /// The scenarios in that average.
+    pub average_scenarios: Vec<String>,
+    /// The mean over every scenario evaluated, stop included.
+    pub with_stop: Averages,
     pub wall_s: f64,
 }
 
@@ -211,12 +215,67 @@ pub fn evaluate(
         .collect())
 }
 
-/// Averages over scenarios: (success, error, mse).
-pub fn averages(s: &BTreeMap<String, ScenarioResult>) -> (f32, f32, f32) {
-    let n = s.len().max(1) as f32;
-    (
-        s.values().map(|r| r.success_rate).sum::<f32>() / n,
-        s.values().map(|r| r.navigation_error_m).sum::<f32>() / n,
-        s.values().map(|r| r.navigation_mse_m2).sum::<f32>() / n,
-    )
+/// The scenarios the paper averages over (V-C, Fig. 6: "six interactive navigation scenarios"): all but stop,
+/// which closes the others' episodes and has no criterion of its own there.
+pub fn in_paper_average(scenario: &str) -> bool {
+    scenario != "stop"
+}
+
+/// A mean over scenarios (each scenario weighs the same, whatever its number of runs).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Averages {
+    /// The scenarios averaged, in name order.
+    pub scenarios: Vec<String>,
+    pub success_rate: f32,
+    pub navigation_error_m: f32,
+    pub navigation_mse_m2: f32,
+}
+
+/// The mean over the scenarios in `s` that `keep` picks.
+pub fn average_of(s: &BTreeMap<String, ScenarioResult>, keep: impl Fn(&str) -> bool) -> Averages {
+    let picked: Vec<(&String, &ScenarioResult)> = s.iter().filter(|(k, _)| keep(k)).collect();
+    let n = picked.len().max(1) as f32;
+    Averages {
+        scenarios: picked.iter().map(|(k, _)| (*k).clone()).collect(),
+        success_rate: picked.iter().map(|(_, r)| r.success_rate).sum::<f32>() / n,
+        navigation_error_m: picked.iter().map(|(_, r)| r.navigation_error_m).sum::<f32>() / n,
+        navigation_mse_m2: picked.iter().map(|(_, r)| r.navigation_mse_m2).sum::<f32>() / n,
+    }
+}
+
+/// The paper's average (every scenario evaluated but stop; stop alone, when it is the only one) and the mean
+/// over every scenario evaluated, stop included.
+pub fn averages(s: &BTreeMap<String, ScenarioResult>) -> (Averages, Averages) {
+    let all = average_of(s, |_| true);
+    let paper = if s.keys().any(|k| in_paper_average(k)) { average_of(s, in_paper_average) } else { all.clone() };
+    (paper, all)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(success_rate: f32, navigation_error_m: f32) -> ScenarioResult {
+        ScenarioResult { runs: 10, success_rate, navigation_error_m, ..Default::default() }
+    }
+
+    #[test]
+    fn the_paper_average_leaves_out_stop_and_the_other_keeps_it() {
+        let s: BTreeMap<String, ScenarioResult> = [
+            ("go-there".to_string(), result(1.0, 0.1)),
+            ("jump-over".to_string(), result(0.8, 0.3)),
+            ("stop".to_string(), result(0.5, 0.5)),
+        ]
+        .into();
+        let (paper, all) = averages(&s);
+        assert_eq!(paper.scenarios, ["go-there", "jump-over"]);
+        assert!((paper.success_rate - 0.9).abs() < 1e-6 && (paper.navigation_error_m - 0.2).abs() < 1e-6);
+        assert_eq!(all.scenarios, ["go-there", "jump-over", "stop"]);
+        assert!((all.success_rate - 2.3 / 3.0).abs() < 1e-6 && (all.navigation_error_m - 0.3).abs() < 1e-6);
+        // Stop evaluated alone (`--scenario stop`) is its own average.
+        let only_stop: BTreeMap<String, ScenarioResult> = [("stop".to_string(), result(0.5, 0.5))].into();
+        let (paper, all) = averages(&only_stop);
+        assert_eq!(paper, all);
+        assert_eq!(paper.scenarios, ["stop"]);
+    }
 }

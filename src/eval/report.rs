@@ -18,6 +18,10 @@ improves success by 18.6% over BC and progressive goal cueing by a further 13.7%
 BC's; DAgger's navigation error is 24.6% under BC's and LURE's 15.2% under DAgger's. Per-scenario bars are only in \
 its figure.";
 
+/// The rows of the two averages: the paper's (its six scenarios, all but stop) and every scenario's.
+const AVERAGE: &str = "average (the paper's: all but stop)";
+const WITH_STOP: &str = "average with stop";
+
 /// (method, split) -> report JSON.
 fn load(dir: &Path) -> anyhow::Result<BTreeMap<(usize, String), Value>> {
     let mut out = BTreeMap::new();
@@ -50,7 +54,9 @@ pub fn write(dir: &Path) -> anyhow::Result<()> {
         md,
         "`lure eval nav` (paper V-C): each episode from its recorded start, at every terrain scale, with cueing off. \
 Navigation error: the distance to the recorded trajectory per frame averaged over the episode, in metres (the \
-paper calls it MSE but reports metres); its mean square (m^2) in brackets.\n"
+paper calls it MSE but reports metres); its mean square (m^2) in brackets. The average is the paper's, over its six \
+scenarios (Fig. 6): stop, which closes the other scenarios' episodes, is scored on its own and averaged in only on \
+the row below it.\n"
     );
     for split in ["training", "held-out"] {
         let rows: Vec<(&str, &Value)> = all
@@ -71,16 +77,18 @@ paper calls it MSE but reports metres); its mean square (m^2) in brackets.\n"
             rule.push_str("---|---|");
         }
         let _ = writeln!(md, "{head}\n{rule}");
-        for sc in SCENARIOS.iter().map(|s| s.to_string()).chain(std::iter::once("average".to_string())) {
+        let averages = [(AVERAGE, "average"), (WITH_STOP, "with_stop")];
+        for sc in SCENARIOS.iter().chain(averages.iter().map(|(label, _)| label)) {
             let mut line = format!("| {sc} |");
             let mut any = false;
             for (_, v) in &rows {
-                let (s, e, e2) = if sc == "average" {
-                    (f(&v["success_rate"]), f(&v["navigation_error_m"]), f(&v["navigation_mse_m2"]))
-                } else {
-                    let r = &v["scenarios"][&sc];
-                    (f(&r["success_rate"]), f(&r["navigation_error_m"]), f(&r["navigation_mse_m2"]))
+                // The paper's average is the report's own keys; the one with stop is under `with_stop`.
+                let r = match averages.iter().find(|(label, _)| label == sc) {
+                    Some((_, "average")) => v,
+                    Some((_, key)) => &v[*key],
+                    None => &v["scenarios"][*sc],
                 };
+                let (s, e, e2) = (f(&r["success_rate"]), f(&r["navigation_error_m"]), f(&r["navigation_mse_m2"]));
                 match (s, e) {
                     (Some(s), Some(e)) => {
                         any = true;

@@ -7,7 +7,9 @@
 //! - jump-over: within 0.2 m of the three points at -0.5, 0 and +0.5 m along the box's forward direction;
 //! - zigzag: within 0.2 m of every midpoint between consecutive tires (taken in the order the reference
 //!   visits them), the base never over a tire and no foot on one;
-//! - stop: the robot moves less than 0.5 m after the reference's stop time (the reference's last point).
+//! - stop (ours: the paper scores six scenarios and has no criterion for stop, which closes the others'
+//!   episodes; it is left out of the paper's average, `super::nav::averages`): the final position within
+//!   0.5 m of the stop point (the reference's last point, where the rod was lowered).
 
 use crate::config::ObstacleConfig;
 use crate::geom::Vec3;

@@ -107,6 +107,19 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     for k in ["success_rate", "navigation_error_m", "navigation_mse_m2"] {
         assert!(r[k].is_number(), "{k}: {r}");
     }
+    // The average is the paper's, over every scenario but stop; `with_stop` averages them all.
+    let scenarios = r["scenarios"].as_object().unwrap();
+    let mean = |keep: &dyn Fn(&str) -> bool| {
+        let v: Vec<f64> =
+            scenarios.iter().filter(|(k, _)| keep(k)).map(|(_, s)| s["success_rate"].as_f64().unwrap()).collect();
+        (v.iter().sum::<f64>() / v.len() as f64, v.len())
+    };
+    let (paper, n) = mean(&|k| k != "stop");
+    assert!((r["success_rate"].as_f64().unwrap() - paper).abs() < 1e-5, "{r}");
+    assert_eq!(r["average_scenarios"].as_array().unwrap().len(), n);
+    let (all, n) = mean(&|_| true);
+    assert!((r["with_stop"]["success_rate"].as_f64().unwrap() - all).abs() < 1e-5, "{r}");
+    assert_eq!(r["with_stop"]["scenarios"].as_array().unwrap().len(), n);
     for s in ["come-here", "go-there"] {
         let sc = &r["scenarios"][s];
         assert!(sc["success_rate"].is_number() && sc["navigation_error_m"].is_number());
@@ -125,6 +138,7 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     }
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("| come-here |") && md.contains("0.9715"), "{md}");
+    assert!(md.contains("| average (the paper's: all but stop) |") && md.contains("| average with stop |"), "{md}");
     let failed: usize =
         r["scenarios"].as_object().unwrap().values().map(|s| s["failures"].as_array().unwrap().len()).sum();
     assert_eq!(md.contains("### Why runs failed (training episodes)"), failed > 0, "{md}");
