@@ -154,14 +154,17 @@ fn svg(all: &BTreeMap<(usize, String), Value>) -> String {
             (s == "training").then_some((m, v))
         })
         .collect();
-    let scen: Vec<&str> =
+    // The scenarios evaluated, then the paper's average (the report's own keys), as the last group.
+    let mut scen: Vec<&str> =
         SCENARIOS.iter().copied().filter(|s| rows.iter().any(|(_, v)| v["scenarios"][*s].is_object())).collect();
+    scen.push("average");
+    let value = |v: &Value, sc: &str, key: &str| if sc == "average" { f(&v[key]) } else { f(&v["scenarios"][sc][key]) };
     let (w, h, top, left, panel_h) = (900.0, 560.0, 40.0, 60.0, 200.0);
     let group_w = (w - left - 20.0) / scen.len().max(1) as f64;
     let bar_w = group_w * 0.8 / rows.len().max(1) as f64;
     let max_err = rows
         .iter()
-        .flat_map(|(_, v)| scen.iter().filter_map(|s| f(&v["scenarios"][*s]["navigation_error_m"])))
+        .flat_map(|(_, v)| scen.iter().filter_map(|s| value(v, s, "navigation_error_m")))
         .fold(0.1f64, f64::max);
     let mut s = format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
@@ -186,7 +189,7 @@ fn svg(all: &BTreeMap<(usize, String), Value>) -> String {
         for (g, sc) in scen.iter().enumerate() {
             let gx = left + g as f64 * group_w + group_w * 0.1;
             for (m, (name, v)) in rows.iter().enumerate() {
-                let val = f(&v["scenarios"][*sc][*key]).unwrap_or(0.0);
+                let val = value(v, sc, key).unwrap_or(0.0);
                 let bh = (val / scale).clamp(0.0, 1.0) * panel_h;
                 let color = COLORS[ORDER.iter().position(|o| o == name).unwrap_or(0).min(COLORS.len() - 1)];
                 let _ = write!(

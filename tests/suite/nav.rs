@@ -142,7 +142,11 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let failed: usize =
         r["scenarios"].as_object().unwrap().values().map(|s| s["failures"].as_array().unwrap().len()).sum();
     assert_eq!(md.contains("### Why runs failed (training episodes)"), failed > 0, "{md}");
-    assert!(std::fs::read_to_string(report.join("fig6.svg")).unwrap().starts_with("<svg"));
+    let fig = std::fs::read_to_string(report.join("fig6.svg")).unwrap();
+    assert!(fig.starts_with("<svg"));
+    // Fig. 6's last group is the paper's average, one bar per method and panel.
+    let average = format!("lure average: {:.3}", r["success_rate"].as_f64().unwrap());
+    assert!(fig.contains(&average), "{average} not in {fig}");
     // One picture per run, under method / split / scenario, with the run's verdict.
     let training = plots.join("lure").join("training");
     let mut pictures = 0;
