@@ -151,11 +151,30 @@ impl VelocityTracker for PolicyTracker {
 /// The shipped learned tracker, relative to the working directory (the repository).
 pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 
+/// Where the shipped tracker is: in the working directory (a checkout), else in the checkout this binary was
+/// built from, so a run started elsewhere walks with the same robots; `None` (with a warning naming both
+/// places) where neither has it.
+pub fn shipped_tracker() -> Option<std::path::PathBuf> {
+    let here = std::path::PathBuf::from(SHIPPED_TRACKER);
+    let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(SHIPPED_TRACKER);
+    let found = [&here, &built].into_iter().find(|p| p.is_file()).cloned();
+    if found.is_none() {
+        eprintln!(
+            "warning: the shipped tracker is neither at {} nor at {}; robots walk with the trot controller \
+             (--tracker FILE names a learned one)",
+            here.display(),
+            built.display()
+        );
+    }
+    found
+}
+
 /// Which tracker simulated robots walk with (the spelling of `--tracker` / `--policy`: `trot`, `shipped`, or a
 /// file).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum TrackerChoice {
-    /// The shipped learned tracker if present, else the trot controller.
+    /// The shipped learned tracker if present (here or in the checkout the binary was built from), else the
+    /// trot controller.
     #[default]
     Shipped,
     /// The model-based trot controller.
@@ -182,11 +201,10 @@ pub fn tracker_factory(
     sim: &SimConfig,
     model: &Arc<RobotModel>,
 ) -> impl Fn() -> anyhow::Result<Box<dyn VelocityTracker>> + Send + Sync + use<> {
-    let shipped = std::path::PathBuf::from(SHIPPED_TRACKER);
     let policy = match choice {
         TrackerChoice::Trot => None,
         TrackerChoice::File(p) => Some(p.clone()),
-        TrackerChoice::Shipped => shipped.is_file().then_some(shipped),
+        TrackerChoice::Shipped => shipped_tracker(),
     };
     // Loaded once: every robot gets a copy sharing the weights (a load per robot re-read the file).
     let learned = match policy {

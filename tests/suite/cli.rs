@@ -32,6 +32,23 @@ fn sim_prints_a_summary_and_json() {
 }
 
 #[test]
+fn the_shipped_tracker_is_found_outside_the_checkout() {
+    // Started in another directory, the robots still walk with the shipped learned tracker (from the checkout
+    // the binary was built from), not silently with the trot controller.
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["sim", "--seconds", "0.2", "--tracker", "shipped", "--json"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let driver = v["driver"].as_str().unwrap();
+    assert!(driver.starts_with("learned (") && driver.contains("assets/policies/tracker.safetensors"), "{driver}");
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+}
+
+#[test]
 fn sim_walks_a_tracker_with_a_command() {
     let walk = |cmd: &str| {
         let o = lure(&["sim", "--seconds", "3", "--tracker", "trot", "--command", cmd, "--json"]);
