@@ -19,7 +19,7 @@ pub struct Args {
     /// DAgger rounds.
     #[arg(long, default_value_t = 3)]
     pub rounds: usize,
-    /// Robots per training episode in a DAgger round (configs/nav.toml: 4).
+    /// Robots per training episode in a DAgger round (configs/nav.toml: 6).
     #[arg(long, default_value_t = 2)]
     pub train_robots: usize,
     /// Robots per episode and scale in the evaluation.
