@@ -85,11 +85,15 @@ impl ConfigSource {
         match self {
             ConfigSource::File(p) => p.parent().map(Path::to_path_buf).unwrap_or_default(),
             // The embedded copy refers to files of the source tree it was built from.
-            ConfigSource::Embedded(p) => {
-                Path::new(env!("CARGO_MANIFEST_DIR")).join(p).parent().map(Path::to_path_buf).unwrap_or_default()
-            }
+            ConfigSource::Embedded(p) => in_source_tree(p).parent().map(Path::to_path_buf).unwrap_or_default(),
         }
     }
+}
+
+/// `rel` (a repository path) in the source tree this binary was built from: where the files an embedded
+/// default refers to are, when the working directory is not a checkout.
+pub fn in_source_tree(rel: impl AsRef<Path>) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
 /// A resolved config and where it came from.

@@ -77,15 +77,15 @@ the row below it.\n"
             rule.push_str("---|---|");
         }
         let _ = writeln!(md, "{head}\n{rule}");
-        let averages = [(AVERAGE, "average"), (WITH_STOP, "with_stop")];
+        // The paper's average is the report's own keys; the one with stop is under `with_stop`.
+        let averages = [(AVERAGE, None), (WITH_STOP, Some("with_stop"))];
         for sc in SCENARIOS.iter().chain(averages.iter().map(|(label, _)| label)) {
             let mut line = format!("| {sc} |");
             let mut any = false;
             for (_, v) in &rows {
-                // The paper's average is the report's own keys; the one with stop is under `with_stop`.
                 let r = match averages.iter().find(|(label, _)| label == sc) {
-                    Some((_, "average")) => v,
-                    Some((_, key)) => &v[*key],
+                    Some((_, None)) => v,
+                    Some((_, Some(key))) => &v[*key],
                     None => &v["scenarios"][*sc],
                 };
                 let (s, e, e2) = (f(&r["success_rate"]), f(&r["navigation_error_m"]), f(&r["navigation_mse_m2"]));

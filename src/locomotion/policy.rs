@@ -156,7 +156,7 @@ pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 /// places) where neither has it.
 pub fn shipped_tracker() -> Option<std::path::PathBuf> {
     let here = std::path::PathBuf::from(SHIPPED_TRACKER);
-    let built = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(SHIPPED_TRACKER);
+    let built = crate::config::in_source_tree(SHIPPED_TRACKER);
     let found = [&here, &built].into_iter().find(|p| p.is_file()).cloned();
     if found.is_none() {
         eprintln!(
