@@ -87,7 +87,7 @@ fn log(a: LogArgs) -> anyhow::Result<ExitCode> {
     let session = crate::log::read_session(&path)?;
     let read_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let scene = crate::scene::reconstruct(&session);
+    let scene = crate::scene::reconstruct(&session)?;
     let reconstruct_s = t2.elapsed().as_secs_f64();
     if !keep {
         let _ = std::fs::remove_file(&path);
@@ -120,7 +120,7 @@ fn log(a: LogArgs) -> anyhow::Result<ExitCode> {
 fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
     anyhow::ensure!(a.seconds > 0.0 && a.seconds.is_finite(), "--seconds must be a positive number");
-    let mut setup = a.setup.load()?;
+    let mut setup = a.setup.load(&a.setup.overrides(&["robot", "sim", "scene"])?)?;
     if let Some(j) = a.joint_model {
         setup.sim_cfg.joint_model = j;
     }

@@ -12,13 +12,13 @@ pub enum ConfigCmd {
 
 #[derive(Debug, clap::Args)]
 pub struct ShowArgs {
-    /// Which config: robot, sim or scene. Without it, all three.
+    /// Which config: robot, sim, scene, planner, tracker, mocap, nav or synthetic. Without it, all of them.
     pub name: Option<String>,
     /// Read this file instead of the default one.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Override a value: `pd.kp_nm_per_rad=30`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    /// Override a value, the config named first as everywhere: `robot.pd.kp_nm_per_rad=30`.
+    #[arg(long = "set", value_name = "CONFIG.KEY=VALUE")]
     pub sets: Vec<String>,
 }
 
@@ -32,7 +32,12 @@ pub fn run(c: ConfigCmd) -> anyhow::Result<ExitCode> {
         }
     };
     for name in names {
-        let (source, text) = config::show(&name, a.config.as_deref(), &a.sets)?;
+        let known = config::KNOWN.iter().map(|(n, _)| *n).find(|n| *n == name);
+        let sets = match known {
+            Some(n) => config::Overrides::parse(&a.sets, &[n])?.of(n),
+            None => a.sets.clone(),
+        };
+        let (source, text) = config::show(&name, a.config.as_deref(), &sets)?;
         println!("# {name}: {source}\n{text}");
     }
     Ok(ExitCode::SUCCESS)

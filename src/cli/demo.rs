@@ -56,8 +56,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         "--out",
         &sessions,
     ])?;
-    let rounds = format!("dagger_iterations={}", a.rounds);
-    let train_robots = format!("robots_per_episode={}", a.train_robots);
+    let rounds = format!("nav.dagger_iterations={}", a.rounds);
+    let train_robots = format!("nav.robots_per_episode={}", a.train_robots);
     let robots = a.robots.to_string();
     let mut tracker: Vec<&str> = Vec::new();
     if let Some(t) = &a.tracker {
@@ -74,9 +74,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             &sessions,
             "--out",
             &policy,
-            "--nset",
+            "--set",
             &rounds,
-            "--nset",
+            "--set",
             &train_robots,
         ];
         args.extend(&tracker);
@@ -93,8 +93,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             &robots,
             "--report",
             &report,
-            "--nset",
-            "eval_scales=[0.9, 1.0, 1.1]",
+            "--set",
+            "nav.eval_scales=[0.9, 1.0, 1.1]",
         ];
         args.extend(&tracker);
         step(&args)?;

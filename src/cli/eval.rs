@@ -3,7 +3,9 @@
 
 use super::SetupArgs;
 use crate::locomotion::eval::{BOX_APPROACH_MPS, BOX_SPEED_HEIGHT_M, EvalSetup, evaluate};
+use crate::locomotion::policy::{PolicyTracker, TrackerChoice, shipped_tracker};
 use crate::locomotion::{TrotController, TrotParams};
+use anyhow::Context;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -17,29 +19,19 @@ pub enum Eval {
     Nav(super::eval_nav::NavEvalArgs),
 }
 
-/// Which tracker to evaluate.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum TrackerKind {
-    /// The model-based trot controller (gait generator, Raibert placement, leg IK).
-    Trot,
-}
-
 #[derive(Debug, clap::Args)]
 pub struct TrackerArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
-    /// The tracker (ignored with --policy).
-    #[arg(long, value_enum, default_value_t = TrackerKind::Trot)]
-    pub tracker: TrackerKind,
-    /// A learned tracker written by `lure train tracker` (safetensors, with FILE.json beside it).
-    #[arg(long, value_name = "FILE")]
+    /// The tracker: `shipped` (the shipped learned tracker), a learned one's file from `lure train tracker`
+    /// (safetensors, with FILE.json beside it), or `trot` (the model-based trot controller). Its run-time
+    /// options with `--set tracker.KEY=VALUE` (`prior_terrain_margin_m`, `prior_follow_terrain`,
+    /// `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`; the trot controller takes the first two).
+    #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
+    pub tracker: TrackerChoice,
+    /// A learned tracker's file: the same as `--tracker FILE`.
+    #[arg(long, value_name = "FILE", conflicts_with = "tracker")]
     pub policy: Option<std::path::PathBuf>,
-    /// Change a run-time option of the learned tracker's record for this run (repeatable):
-    /// `prior_terrain_margin_m`, `prior_follow_terrain`, `yaw_rate_integral_per_s`,
-    /// `yaw_rate_integral_max_radps`; the trot controller takes the first two (its terrain-aware swing and
-    /// stance).
-    #[arg(long = "tracker-set", value_name = "KEY=VALUE")]
-    pub tracker_sets: Vec<String>,
     /// Robots per test.
     #[arg(long, default_value_t = 20)]
     pub robots: usize,
@@ -57,7 +49,15 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         Eval::Nav(a) => return super::eval_nav::run(a),
     };
     anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
-    let setup = a.setup.load()?;
+    let sets = a.setup.overrides(&["robot", "sim", "scene", "tracker"])?;
+    let setup = a.setup.load(&sets)?;
+    let tracker_sets = sets.of("tracker");
+    let choice = a.policy.clone().map_or(a.tracker.clone(), TrackerChoice::File);
+    let learned = match choice {
+        TrackerChoice::Trot => None,
+        TrackerChoice::File(p) => Some(p),
+        TrackerChoice::Shipped => Some(shipped_tracker().context("--tracker shipped: give --tracker FILE or trot")?),
+    };
     let es = EvalSetup {
         sim: &setup.sim_cfg,
         robot: &setup.robot_cfg,
@@ -66,23 +66,20 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         seed: a.seed,
     };
     let t0 = Instant::now();
-    let report = match (&a.policy, a.tracker) {
-        (Some(p), _) => evaluate(
-            &es,
-            &crate::locomotion::policy::PolicyTracker::load(p, &setup.sim_cfg, &setup.model, &a.tracker_sets)?,
-        ),
-        (None, TrackerKind::Trot) => {
+    let report = match &learned {
+        Some(p) => evaluate(&es, &PolicyTracker::load(p, &setup.sim_cfg, &setup.model, &tracker_sets)?),
+        None => {
             // The trot controller takes the prior's run-time options (its terrain-aware swing and stance),
             // applied and checked as on a learned tracker's record.
-            if let Some(set) = a.tracker_sets.iter().find(|s| s.trim_start().starts_with("yaw_rate_integral")) {
+            if let Some(set) = tracker_sets.iter().find(|s| s.trim_start().starts_with("yaw_rate_integral")) {
                 anyhow::bail!(
-                    "--tracker-set `{set}`: the trot controller has no yaw-rate integral (a learned tracker's)"
+                    "--set `tracker.{set}`: the trot controller has no yaw-rate integral (a learned tracker's)"
                 );
             }
             let cfg = crate::locomotion::policy::with_run_time_sets(
                 &crate::config::TrackerTrainConfig::default(),
-                "--tracker-set",
-                &a.tracker_sets,
+                "--set tracker",
+                &tracker_sets,
             )?;
             let params = TrotParams::prior(&cfg, &setup.sim_cfg);
             evaluate(&es, &TrotController::new(&setup.model, params))

@@ -2,9 +2,10 @@
 //! episodes and on held-out sessions, as a table, JSON, and (`--report DIR`) a markdown report and a bar
 //! chart comparing every method evaluated into that directory.
 
-use super::nav_common::{NavContext, NavInputArgs};
+use super::nav_common::NavInputArgs;
 use crate::eval::nav::{NavReport, averages, evaluate, selected};
 use crate::nav::policy::NavPolicy;
+use crate::scenario::Scenario;
 use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,8 +30,8 @@ pub struct NavEvalArgs {
     pub report: Option<PathBuf>,
     /// Evaluate only this scenario's episodes (repeatable; a run is the same as in a whole evaluation).
     /// Not with `--report`, whose table needs every scenario.
-    #[arg(long, value_name = "NAME", conflicts_with = "report")]
-    pub scenario: Vec<String>,
+    #[arg(long, value_enum, value_name = "NAME", conflicts_with = "report")]
+    pub scenario: Vec<Scenario>,
     /// Draw every run from above as an SVG (obstacles, the recorded trajectory, the robot's path, the
     /// verdict) under `DIR/<method>/<split>/<scenario>/`.
     #[arg(long, value_name = "DIR")]
@@ -38,10 +39,7 @@ pub struct NavEvalArgs {
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
-    if let Some(s) = a.scenario.iter().find(|s| !crate::human::SCENARIOS.contains(&s.as_str())) {
-        anyhow::bail!("--scenario {s}: not a scenario (one of {})", crate::human::SCENARIOS.join(", "));
-    }
-    let mut ctx = NavContext::load(&a.input)?;
+    let mut ctx = a.input.load()?;
     let expert = a.policy.as_os_str() == "expert";
     let policy = if expert {
         None
@@ -71,7 +69,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             policy: a.policy.display().to_string(),
             method: method.clone(),
             split: split_name.into(),
-            episodes: eps.iter().filter(|(_, e, _)| selected(&a.scenario, &e.scenario)).count(),
+            episodes: eps.iter().filter(|(_, e, _)| selected(&a.scenario, e.scenario)).count(),
             robots,
             scales: cfg.eval_scales.clone(),
             scenarios,

@@ -55,9 +55,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for f in &files {
         match log::read_session(f) {
             Ok(s) => {
-                let sc = scene::reconstruct(&s);
+                let sc = match scene::reconstruct(&s) {
+                    Ok(sc) => sc,
+                    Err(e) => {
+                        failures.push((f.clone(), format!("{e:#}")));
+                        continue;
+                    }
+                };
                 for e in &sc.episodes {
-                    let t = scenarios.entry(e.scenario.clone()).or_default();
+                    let t = scenarios.entry(e.scenario.name().to_string()).or_default();
                     t.time_s += e.duration_s();
                     t.episodes += 1;
                 }

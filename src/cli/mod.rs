@@ -15,7 +15,7 @@ mod sim;
 mod train;
 mod train_nav;
 
-pub use common::{Setup, SetupArgs};
+pub use common::SetupArgs;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -33,10 +33,6 @@ pub struct Args {
     /// (the trot controller) or `shipped` (the shipped learned tracker).
     #[arg(long, value_name = "FILE|trot|shipped")]
     pub tracker: Option<TrackerChoice>,
-    /// Change a run-time option of the learned tracker's record for this run (repeatable), as on `lure eval
-    /// tracker`.
-    #[arg(long = "tracker-set", value_name = "KEY=VALUE", requires = "tracker")]
-    pub tracker_sets: Vec<String>,
     /// The tracker's command, held for the whole run: forward speed in m/s, then optionally the yaw rate in
     /// rad/s (`0.8` or `0.8,0.3`); `stand` stands still.
     #[arg(long, value_name = "V[,W]|stand", default_value = "0.5", requires = "tracker")]
@@ -74,7 +70,7 @@ struct Recorder {
 }
 
 impl Recorder {
-    fn create(path: &Path, setup: &super::Setup) -> anyhow::Result<Self> {
+    fn create(path: &Path, setup: &crate::sim::Setup) -> anyhow::Result<Self> {
         let info = SessionInfo::new(
             SessionSource::Sim,
             "sim",
@@ -123,7 +119,12 @@ impl Recorder {
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(args.seconds > 0.0 && args.seconds.is_finite(), "--seconds must be a positive number");
-    let setup = args.setup.load()?;
+    let sets = args.setup.overrides(&["robot", "sim", "scene", "tracker"])?;
+    anyhow::ensure!(
+        args.tracker.is_some() || sets.of("tracker").is_empty(),
+        "--set tracker.*: the scripted pattern has no tracker (give --tracker)"
+    );
+    let setup = args.setup.load(&sets)?;
     let nominal = PhysicalParams::nominal(&setup.robot_cfg);
     let mut batch = BatchSim::new(
         &setup.sim_cfg,
@@ -145,7 +146,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let (stats, driver) = match &args.tracker {
         None => (scripted::run(&mut batch, args.seconds, true, Some(&observe)), "the scripted pattern".to_string()),
         Some(choice) => {
-            let mut tracker = tracker_factory(choice, &args.tracker_sets, &setup.sim_cfg, &setup.model)()?;
+            let mut tracker = tracker_factory(choice, &sets.of("tracker"), &setup.sim_cfg, &setup.model)()?;
             let command = args.command.0;
             let name = tracker.name();
             let mut drive = |w: &mut SimWorld, i: usize, _t: f32| {

@@ -1,8 +1,9 @@
 //! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger,
 //! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
-use super::nav_common::{NavContext, NavInputArgs};
-use crate::nav::train::{Checkpoint, Method, Round, train};
+use super::nav_common::NavInputArgs;
+use crate::nav::rounds::Round;
+use crate::nav::train::{Checkpoint, Method, train};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -25,7 +26,7 @@ pub struct NavArgs {
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
-    let ctx = NavContext::load(&a.input)?;
+    let ctx = a.input.load()?;
     let (cfg, scenes, texts) = (&ctx.cfg, &ctx.scenes, &ctx.texts);
     let (train_eps, held) = ctx.split();
     anyhow::ensure!(!train_eps.is_empty(), "--data {}: no episodes with goals to train on", a.input.data.display());

@@ -190,6 +190,42 @@ pub(crate) fn resolve(base_dir: &Path, p: &Path) -> PathBuf {
     if p.is_absolute() { p.to_path_buf() } else { base_dir.join(p) }
 }
 
+/// The one override flag, `--set CONFIG.KEY=VALUE`, split by config: `robot.pd.kp_nm_per_rad=30` is
+/// `pd.kp_nm_per_rad=30` for the robot config. A command reads only some configs ([`Overrides::parse`]'s
+/// `reads`); an override of any other is an error naming it, so nothing is silently ignored.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    by_config: Vec<(&'static str, String)>,
+}
+
+impl Overrides {
+    /// Splits `sets` by config; each must name a config in `reads` (the command's) and a key.
+    pub fn parse(sets: &[String], reads: &[&'static str]) -> Result<Self, ConfigError> {
+        let mut by_config = Vec::new();
+        for s in sets {
+            let bad = |message: String| ConfigError::Set { arg: s.clone(), message };
+            let Some((prefix, rest)) = s.split_once('.').filter(|(_, r)| r.contains('=')) else {
+                return Err(bad(format!("expected CONFIG.KEY=VALUE with CONFIG one of {}", reads.join(", "))));
+            };
+            let Some(name) = reads.iter().find(|n| **n == prefix) else {
+                let message = if KNOWN.iter().any(|(n, _)| *n == prefix) {
+                    format!("this command does not read the `{prefix}` config (it reads {})", reads.join(", "))
+                } else {
+                    format!("unknown config `{prefix}` (this command reads {})", reads.join(", "))
+                };
+                return Err(bad(message));
+            };
+            by_config.push((*name, rest.to_string()));
+        }
+        Ok(Self { by_config })
+    }
+
+    /// The overrides of config `name`, prefix removed, in the order given.
+    pub fn of(&self, name: &str) -> Vec<String> {
+        self.by_config.iter().filter(|(n, _)| *n == name).map(|(_, s)| s.clone()).collect()
+    }
+}
+
 /// The names `lure config show` knows, with their default files.
 pub const KNOWN: &[(&str, &str)] = &[
     (RobotConfig::NAME, RobotConfig::DEFAULT_PATH),
@@ -252,6 +288,25 @@ mod tests {
         let e = parse_str::<RobotConfig>("[pd]\nkp_nm_per_rad = \"stiff\"\n", "r.toml", &[]).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("pd.kp_nm_per_rad") && msg.contains("expected"), "{msg}");
+    }
+
+    #[test]
+    fn overrides_go_to_their_config_and_unknown_ones_are_named() {
+        let sets = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let o =
+            Overrides::parse(&sets(&["robot.pd.kp_nm_per_rad=30", "nav.seed=2", "robot.name=go1"]), &["robot", "nav"])
+                .unwrap();
+        assert_eq!(o.of("robot"), ["pd.kp_nm_per_rad=30", "name=go1"]);
+        assert_eq!(o.of("nav"), ["seed=2"]);
+        assert!(o.of("sim").is_empty());
+        let e = Overrides::parse(&sets(&["navv.seed=2"]), &["nav"]).unwrap_err().to_string();
+        assert!(e.contains("unknown config `navv`"), "{e}");
+        let e = Overrides::parse(&sets(&["mocap.up_axis=\"y\""]), &["robot", "nav"]).unwrap_err().to_string();
+        assert!(e.contains("does not read the `mocap` config"), "{e}");
+        assert!(Overrides::parse(&sets(&["seed=2"]), &["nav"]).is_err());
+        // A bad key is named when the config is loaded.
+        let e = load::<NavConfig>(None, &o.of("robot")[..1]).unwrap_err().to_string();
+        assert!(e.contains("nav.toml") && e.contains("`pd`"), "{e}");
     }
 
     #[test]

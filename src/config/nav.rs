@@ -15,13 +15,10 @@ pub struct NavConfig {
     /// Default true.
     pub velocity_input: bool,
     /// The policy also reads the goal it sent one step before (in the current robot frame): a memory of its
-    /// progress. Default false: on the default data set LURE fell from 0.567 to 0.325 success with it (the
-    /// policy copies its last goal and stops reacting to the command: come-here 0.98 -> 0.09).
+    /// progress. Default false.
     pub previous_goal: bool,
-    /// The policy also reads the seconds since the verbal command in force was given (the command's clock:
-    /// where along the demonstration the goal should be). Default true: on D2's data set with D2 (the tracker
-    /// shipped before), three seeds each, LURE's navigation error fell from 0.234 to 0.174 m and its success
-    /// rose from 0.894 to 0.903, DAgger's from 0.222 to 0.173 m and 0.906 to 0.924 (README, "Navigation").
+    /// The policy also reads the seconds since the verbal command in force was given, / 10 and at most 2 (the
+    /// command's clock: where along the demonstration the goal should be). Default true.
     pub command_clock: bool,
     /// Standardise each input (minus its mean over the training demonstrations, divided by its standard
     /// deviation, at least `min_input_std`), the statistics saved with the policy. Default true.
@@ -31,7 +28,8 @@ pub struct NavConfig {
     /// The local expert's goal is clipped to this distance, m. Default 1.5.
     pub max_goal_m: f32,
     /// The local expert follows the demonstration's robot's path of the last this many seconds, then on to
-    /// g*(t), looking `max_goal_m` ahead of the path's point nearest the robot; 0: straight toward g*(t).
+    /// g*(t), looking `max_goal_m` ahead of the path's point nearest the robot, s; 0: straight toward g*(t).
+    /// Default 0.
     pub expert_path_s: f32,
     /// GAIL: weight of the squared distance by which a goal exceeds `max_goal_m` in the generator's loss
     /// (nats / m^2), keeping its goals in the action space. Default 10.
@@ -39,21 +37,19 @@ pub struct NavConfig {
     /// GAIL: features of the projection discriminator's state-goal product. Default 32.
     pub gail_disc_features: usize,
     /// Progressive goal cueing: a cue's progress is made within this distance of where the demonstration's
-    /// robot was, m. Default 0.6 (0.3 held the robot to the demonstration's pace: LURE 0.485 -> 0.575
-    /// success on the default data, held out 0.419 -> 0.569).
+    /// robot was, m. Default 0.6.
     pub reach_m: f32,
     /// Progressive goal cueing: a cue's progress is also made once the robot is past where the
     /// demonstration's robot was (ahead along the way it went on), so a robot ahead of the demonstration is
     /// not held back with its goal behind it. Default true (false: the paper's "reached", only within
-    /// `reach_m`; LURE's success on the default data over three seeds 0.855 -> 0.894).
+    /// `reach_m`).
     pub reach_when_passed: bool,
     /// Probability per step of cueing (paper: 0.5); used by `lure`, 0 for `dagger`. Default 0.5.
     pub cue_probability: f32,
     /// Progressive goal cueing also catches up with a robot ahead of the demonstration: when cueing applies,
     /// the timeline jumps to the cue, among the next this many seconds', where the demonstration's robot was
     /// nearest it, so a robot that got ahead is not sent back toward a goal behind it. 0: never (the
-    /// timeline then moves one cue a step at most). Default 2 (LURE seed 1 on the default data, 4 scenes per
-    /// episode: navigation error 0.226 -> 0.185 m, success 0.933 -> 0.935, held out 0.876 -> 0.943).
+    /// timeline then moves one cue a step at most), s. Default 2.
     pub catch_up_s: f32,
     /// Gesture keypoint noise, m (paper: N(0, 0.01)). Default 0.01.
     pub gesture_noise_m: f32,
@@ -64,12 +60,11 @@ pub struct NavConfig {
     /// DAgger's mixture: in round k the expert drives each step with probability dagger_beta^k (0: the
     /// policy alone). Default 0.5.
     pub dagger_beta: f32,
-    /// Robots per training episode in a DAgger round. Default 4.
+    /// Robots per training episode in a DAgger round. Default 6.
     pub robots_per_episode: usize,
     /// ... shared among this many scenes, each drawn on its own (terrain scaling, distractors), at most one
     /// per robot: the scales an episode meets in training grow with the scenes, not the robots. 1: every
-    /// robot in one scene. Default 4 (seed 1 on the default data: go-there 0.89 -> 0.95 for DAgger, 0.81 ->
-    /// 0.93 for LURE without catching up; README "Navigation").
+    /// robot in one scene. Default 6.
     pub scenes_per_episode: usize,
     /// Epochs of fitting after each round (BC: per round too, on the demonstrations). Default 6.
     pub epochs: usize,
@@ -78,8 +73,7 @@ pub struct NavConfig {
     /// Adam learning rate. Default 1e-3.
     pub learning_rate: f64,
     /// Within each round's fitting the learning rate falls linearly, minibatch by minibatch, from
-    /// `learning_rate` to this fraction of it (1: constant). Default 0.1 (seed 1 on the default data: LURE 0.725
-    /// -> 0.865 success, DAgger 0.873 -> 0.915, against a constant rate).
+    /// `learning_rate` to this fraction of it (1: constant). Default 0.1.
     pub lr_final_fraction: f64,
     /// The aggregated data set keeps at most this many rows (a random subset beyond). Default 600000.
     pub max_rows: usize,
@@ -101,8 +95,7 @@ pub struct NavConfig {
     pub terrain_uniform_share: f32,
     /// Distractors (paper IV-C): up to this many square (box) or circular (cylinder) obstacles added at
     /// random per training episode, at least `distractor_clearance_m` from the demonstrated path, the person
-    /// and the scene's obstacles. Default 0: the default data set's sessions have none, and with 2 LURE's
-    /// success there fell from 0.567 to 0.443 (come-here 0.98 -> 0.58, follow-me 0.98 -> 0.40).
+    /// and the scene's obstacles. Default 0.
     pub distractors_max: usize,
     pub distractor_clearance_m: f32,
     /// Their side (box) or diameter (cylinder), m. Default [0.2, 0.5].
@@ -110,7 +103,8 @@ pub struct NavConfig {
     /// Their height, m. Default [0.1, 0.4].
     pub distractor_height_m: [f32; 2],
     /// Evaluation: the terrain scale factors (paper: five) and robots per episode (paper: 20); robot 0 is
-    /// nominal, the others' physics are drawn from the simulator's randomisation ranges.
+    /// nominal, the others' physics are drawn from the simulator's randomisation ranges. Default [0.8, 0.9,
+    /// 1.0, 1.1, 1.2] and 20.
     pub eval_scales: Vec<f32>,
     pub eval_robots: usize,
     /// Share of the sessions (per subject, by file) held out from training for the held-out evaluation.

@@ -44,10 +44,10 @@ pub enum Actuation {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdConfig {
-    /// How the torque law is applied. Default `explicit` (see README, "Simulator").
+    /// How the torque law is applied. Default `explicit` (see assets/benchmarks/README.md).
     pub actuation: Actuation,
     /// Stiffness in N m/rad. Default 40. Real range 20-40: at 20 (legged_gym's Go2 value) this 15 kg robot
-    /// sags 8 cm from the 0.9 / -1.8 rad stance and stands pitched by 7 deg (README, "Simulator").
+    /// sags 8 cm from the 0.9 / -1.8 rad stance and stands pitched by 7 deg (assets/benchmarks/README.md).
     pub kp_nm_per_rad: f32,
     /// Damping in N m s/rad. Default 1.0. Real range 0.5-1.
     pub kd_nm_s_per_rad: f32,

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 pub enum JointModel {
     /// Impulse (maximal-coordinate) joints: every link a free body held by constraints. Fastest.
     Impulse,
-    /// Reduced-coordinate multibody: exact joints, about 7x slower here (see README, "Simulator").
+    /// Reduced-coordinate multibody: exact joints, about 7x slower here (see assets/benchmarks/README.md).
     Multibody,
 }
 
@@ -21,7 +21,7 @@ pub struct SimConfig {
     pub dt_s: f32,
     /// Gravity magnitude in m/s^2, along -z. Default 9.81.
     pub gravity_mps2: f32,
-    /// Joint formulation. Default `impulse` (chosen by `lure bench sim`, see README).
+    /// Joint formulation. Default `impulse` (chosen by `lure bench sim`, see assets/benchmarks/README.md).
     pub joint_model: JointModel,
     /// Solver iterations (substeps) per step (rapier `num_solver_iterations`). Default 1.
     pub solver_iterations: usize,

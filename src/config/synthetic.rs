@@ -47,11 +47,6 @@ impl RodLead {
             ("zigzag", self.zigzag),
         ]
     }
-
-    /// The lead for `scenario`, if it is one led along a path.
-    pub fn for_scenario(&self, scenario: &str) -> Option<f32> {
-        self.entries().into_iter().find(|(s, _)| *s == scenario).map(|(_, v)| v)
-    }
 }
 
 impl Default for RodLead {

@@ -25,7 +25,7 @@ pub struct TrackerTrainConfig {
     /// Share of commands that are "stand". Default 0.1.
     pub stand_probability: f32,
     /// What the policy's actions are added to: `trot` (the model-based trot controller's targets) or
-    /// `none` (the standing pose). Default none (legged_gym's); `trot` is not yet shown to learn faster.
+    /// `none` (the standing pose, legged_gym's). Default trot.
     pub gait_prior: GaitPrior,
     /// With the trot prior: a swinging foot clears the highest terrain the heightmap shows along its path
     /// by this much, m (0: the prior swings 0.1 m high whatever lies ahead). Default 0 (so a record
@@ -44,9 +44,9 @@ pub struct TrackerTrainConfig {
     pub yaw_rate_integral_max_radps: f32,
     /// Joint target = prior + action_scale * action, rad. Default 0.25.
     pub action_scale: f32,
-    /// Hidden layers of actor and critic. Default [256, 128].
+    /// Hidden layers of actor and critic. Default [128, 64].
     pub hidden: Vec<usize>,
-    /// Initial policy standard deviation. Default 1.0.
+    /// Initial policy standard deviation. Default 0.3.
     pub init_std: f32,
     pub ppo: PpoConfig,
     pub rewards: RewardScales,
@@ -54,7 +54,8 @@ pub struct TrackerTrainConfig {
     pub randomize: bool,
     pub curriculum: CurriculumConfig,
     /// Further training stages, run in order by the same command: each starts from the previous stage's
-    /// policy (the optimiser afresh) with this config plus the stage's overrides. Default none.
+    /// policy (the optimiser afresh) with this config plus the stage's overrides. Default none
+    /// (`configs/tracker.toml` lists the shipped tracker's two).
     pub stages: Vec<TrainStage>,
 }
 
@@ -129,7 +130,7 @@ pub enum GaitPrior {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
-    /// Adam learning rate. Default 1e-3.
+    /// Adam learning rate. Default 3e-4.
     pub learning_rate: f64,
     /// Epochs over each rollout. Default 5.
     pub epochs: usize,
@@ -143,12 +144,12 @@ pub struct PpoConfig {
     pub clip: f32,
     /// Value loss weight. Default 1.0.
     pub value_coef: f32,
-    /// Entropy bonus. Default 0.01.
+    /// Entropy bonus. Default 0.
     pub entropy_coef: f32,
     /// Gradient norm clip. Default 1.0.
     pub max_grad_norm: f32,
     /// Weight of the symmetry loss (mirror-symmetric actions for mirrored observations, the left-right mirror
-    /// of `locomotion::obs::Mirror`; Yu et al. 2018). Default 0 (off).
+    /// of `locomotion::obs::Mirror`; Yu et al. 2018); 0: off. Default 10.
     pub symmetry_coef: f32,
 }
 
@@ -156,7 +157,9 @@ pub struct PpoConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardScales {
+    /// Linear velocity tracking. Default 1.
     pub tracking_lin_vel: f32,
+    /// Yaw-rate tracking (legged_gym: 0.5). Default 1.
     pub tracking_ang_vel: f32,
     /// Width of the tracking kernels exp(-err^2 / sigma), (m/s)^2. Default 0.25.
     pub tracking_sigma: f32,
@@ -167,8 +170,8 @@ pub struct RewardScales {
     pub collision: f32,
     pub dof_pos_limits: f32,
     pub feet_air_time: f32,
-    /// Swing time the air-time term rewards beyond (legged_gym: 0.5), s. Default 0.5; with the trot
-    /// prior (0.1 s swings) 0.1.
+    /// Swing time the air-time term rewards beyond (legged_gym: 0.5), s. Default 0.1 (the trot prior's
+    /// swings).
     pub feet_air_time_target_s: f32,
     /// Per second a robot at the curriculum's tire gap touches a tire (a foot on it). Default -2.
     pub tire_contact: f32,
@@ -188,14 +191,14 @@ impl Default for TrackerTrainConfig {
             episode_s: 20.0,
             command_resample_s: 10.0,
             stand_probability: 0.1,
-            gait_prior: GaitPrior::None,
+            gait_prior: GaitPrior::Trot,
             prior_terrain_margin_m: 0.0,
             prior_follow_terrain: false,
             yaw_rate_integral_per_s: 0.0,
             yaw_rate_integral_max_radps: 0.6,
             action_scale: 0.25,
-            hidden: vec![256, 128],
-            init_std: 1.0,
+            hidden: vec![128, 64],
+            init_std: 0.3,
             ppo: PpoConfig::default(),
             rewards: RewardScales::default(),
             randomize: true,
@@ -208,16 +211,16 @@ impl Default for TrackerTrainConfig {
 impl Default for PpoConfig {
     fn default() -> Self {
         Self {
-            learning_rate: 1e-3,
+            learning_rate: 3e-4,
             epochs: 5,
             minibatches: 4,
             gamma: 0.99,
             lambda: 0.95,
             clip: 0.2,
             value_coef: 1.0,
-            entropy_coef: 0.01,
+            entropy_coef: 0.0,
             max_grad_norm: 1.0,
-            symmetry_coef: 0.0,
+            symmetry_coef: 10.0,
         }
     }
 }
@@ -226,7 +229,7 @@ impl Default for RewardScales {
     fn default() -> Self {
         Self {
             tracking_lin_vel: 1.0,
-            tracking_ang_vel: 0.5,
+            tracking_ang_vel: 1.0,
             tracking_sigma: 0.25,
             lin_vel_z: -2.0,
             ang_vel_xy: -0.05,
@@ -235,7 +238,7 @@ impl Default for RewardScales {
             collision: -1.0,
             dof_pos_limits: -10.0,
             feet_air_time: 1.0,
-            feet_air_time_target_s: 0.5,
+            feet_air_time_target_s: 0.1,
             tire_contact: -2.0,
             termination: -10.0,
         }

@@ -1,8 +1,6 @@
-//! Evaluation of navigation: the paper's success criteria per scenario (V-C) on trajectories.
+//! Evaluation of navigation: the paper's protocol (V-C) with the scenarios' success criteria
+//! ([`crate::scenario::success`]), reports and plots.
 
 pub mod nav;
 pub mod report;
 pub mod run_plot;
-pub mod success;
-
-pub use success::{FailureKind, Outcome, success, success_reference};

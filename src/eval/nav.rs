@@ -5,10 +5,12 @@
 //! frame, averaged over the episode (m; its mean square beside it, m^2).
 
 use super::run_plot::{self, RunPicture, file_stem};
-use super::success::{FailureKind, success};
+use crate::nav::episode::NavEpisode;
 use crate::nav::policy::NavPolicy;
-use crate::nav::rollout::{Driver, NavEpisode, RolloutOptions, RolloutSetup, TerrainScaling, rollout};
-use crate::nav::train::EpisodeRef;
+use crate::nav::rollout::{Driver, RolloutOptions, RolloutSetup, rollout};
+use crate::nav::rounds::EpisodeRef;
+use crate::scenario::{FailureKind, Scenario, success};
+use crate::scene::scaling::TerrainScaling;
 use anyhow::Context;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -76,8 +78,8 @@ pub struct NavReport {
 }
 
 /// Whether an episode of `scenario` is evaluated when only the scenarios in `only` are asked for (all, if empty).
-pub fn selected(only: &[String], scenario: &str) -> bool {
-    only.is_empty() || only.iter().any(|s| s == scenario)
+pub fn selected(only: &[Scenario], scenario: Scenario) -> bool {
+    only.is_empty() || only.contains(&scenario)
 }
 
 /// Evaluates `policy` (or the local expert, with `None`) on `episodes` (only those of the scenarios in `only`,
@@ -88,14 +90,14 @@ pub fn evaluate(
     rs: &RolloutSetup,
     policy: Option<&NavPolicy>,
     episodes: &[EpisodeRef],
-    only: &[String],
+    only: &[Scenario],
     scales: &[f32],
     robots: usize,
     seed: u64,
     plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
     let jobs: Vec<(usize, f32)> = (0..episodes.len())
-        .filter(|&k| selected(only, &episodes[k].1.scenario))
+        .filter(|&k| selected(only, episodes[k].1.scenario))
         .flat_map(|k| scales.iter().map(move |s| (k, *s)))
         .collect();
     // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.
@@ -120,13 +122,13 @@ pub fn evaluate(
             };
             let out = rollout(rs, &ep, driver, &opt)?;
             let reference = ep.success_reference();
-            let plot_dir = plots.map(|d| d.join(&ep.scenario));
+            let plot_dir = plots.map(|d| d.join(ep.scenario.name()));
             if let Some(dir) = &plot_dir {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             }
             let mut per_robot = Vec::with_capacity(robots);
             for (robot, (traj, touched)) in out.trajectories.iter().zip(&out.touched_obstacle).enumerate() {
-                let verdict = success(&ep.scenario, &ep.obstacles, &reference, traj, *touched);
+                let verdict = success(ep.scenario, &ep.obstacles, &reference, traj, *touched);
                 let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
                 let (mut d, mut d2) = (0.0f64, 0.0f64);
                 for (f, p) in traj.iter().take(n).enumerate() {
@@ -157,7 +159,7 @@ pub fn evaluate(
                     error2_m2: (d2 / n as f64) as f32,
                 });
             }
-            Ok((ep.scenario.clone(), k, scale, per_robot))
+            Ok((ep.scenario.name().to_string(), k, scale, per_robot))
         })
         .collect();
     #[derive(Default)]
@@ -218,7 +220,7 @@ pub fn evaluate(
 /// The scenarios the paper averages over (V-C, Fig. 6: "six interactive navigation scenarios"): all but stop,
 /// which closes the others' episodes and has no criterion of its own there.
 pub fn in_paper_average(scenario: &str) -> bool {
-    scenario != "stop"
+    scenario != Scenario::Stop.name()
 }
 
 /// A mean over scenarios (each scenario weighs the same, whatever its number of runs).

@@ -2,7 +2,7 @@
 //! (per scenario and average, training and held-out episodes) beside the paper's figures, and a bar
 //! chart like the paper's Fig. 6 (`fig6.svg`: success rate and navigation error per scenario and method).
 
-use crate::human::SCENARIOS;
+use crate::scenario::Scenario;
 use anyhow::Context;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -79,14 +79,14 @@ the row below it.\n"
         let _ = writeln!(md, "{head}\n{rule}");
         // The paper's average is the report's own keys; the one with stop is under `with_stop`.
         let averages = [(AVERAGE, None), (WITH_STOP, Some("with_stop"))];
-        for sc in SCENARIOS.iter().chain(averages.iter().map(|(label, _)| label)) {
+        for sc in Scenario::ALL.iter().map(|s| s.name()).chain(averages.iter().map(|(label, _)| *label)) {
             let mut line = format!("| {sc} |");
             let mut any = false;
             for (_, v) in &rows {
-                let r = match averages.iter().find(|(label, _)| label == sc) {
+                let r = match averages.iter().find(|(label, _)| *label == sc) {
                     Some((_, None)) => v,
                     Some((_, Some(key))) => &v[*key],
-                    None => &v["scenarios"][*sc],
+                    None => &v["scenarios"][sc],
                 };
                 let (s, e, e2) = (f(&r["success_rate"]), f(&r["navigation_error_m"]), f(&r["navigation_mse_m2"]));
                 match (s, e) {
@@ -117,7 +117,7 @@ the row below it.\n"
 fn failure_table(md: &mut String, split: &str, rows: &[(&str, &Value)]) {
     let mut lines = Vec::new();
     let mut seen = std::collections::BTreeSet::new();
-    for sc in SCENARIOS {
+    for sc in Scenario::ALL.map(Scenario::name) {
         for (m, v) in rows {
             let r = &v["scenarios"][sc];
             let failed = r["failures"].as_array().map_or(0, Vec::len);
@@ -139,7 +139,7 @@ fn failure_table(md: &mut String, split: &str, rows: &[(&str, &Value)]) {
         let _ = writeln!(md, "{l}");
     }
     md.push('\n');
-    for k in super::FailureKind::ALL.iter().filter(|k| seen.contains(k.key())) {
+    for k in crate::scenario::FailureKind::ALL.iter().filter(|k| seen.contains(k.key())) {
         let _ = writeln!(md, "- `{k}`: {}", k.meaning());
     }
     md.push('\n');
@@ -155,8 +155,11 @@ fn svg(all: &BTreeMap<(usize, String), Value>) -> String {
         })
         .collect();
     // The scenarios evaluated, then the paper's average (the report's own keys), as the last group.
-    let mut scen: Vec<&str> =
-        SCENARIOS.iter().copied().filter(|s| rows.iter().any(|(_, v)| v["scenarios"][*s].is_object())).collect();
+    let mut scen: Vec<&str> = Scenario::ALL
+        .map(Scenario::name)
+        .into_iter()
+        .filter(|s| rows.iter().any(|(_, v)| v["scenarios"][*s].is_object()))
+        .collect();
     scen.push("average");
     let value = |v: &Value, sc: &str, key: &str| if sc == "average" { f(&v[key]) } else { f(&v["scenarios"][sc][key]) };
     let (w, h, top, left, panel_h) = (900.0, 560.0, 40.0, 60.0, 200.0);

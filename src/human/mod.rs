@@ -9,12 +9,20 @@ mod script;
 pub use body::{Gesture, keypoints};
 pub use script::{EpisodeReport, EpisodeSetup, record_episode};
 
-/// The scenario names (DESIGN), in the paper's order.
-pub const SCENARIOS: [&str; 7] = ["stop", "go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"];
+use crate::config::RodLead;
+use crate::scenario::Scenario;
 
-/// Index of a scenario name in [`SCENARIOS`] (an unknown name: 7).
-pub fn scenario_index(name: &str) -> usize {
-    SCENARIOS.iter().position(|s| *s == name).unwrap_or(SCENARIOS.len())
+/// The rod's lead for `scenario` (follow me's rod follows the person: no lead).
+pub fn rod_lead_m(lead: &RodLead, scenario: Scenario) -> f32 {
+    match scenario {
+        Scenario::Stop => lead.stop,
+        Scenario::GoThere => lead.go_there,
+        Scenario::ComeHere => lead.come_here,
+        Scenario::FollowMe => 0.0,
+        Scenario::ComeAround => lead.come_around,
+        Scenario::JumpOver => lead.jump_over,
+        Scenario::Zigzag => lead.zigzag,
+    }
 }
 
 /// How one person gestures and speaks: the new-user experiment (V-D) needs people who differ.
@@ -36,7 +44,7 @@ pub struct Style {
     pub speech_s: f32,
     /// Standard deviation of the keypoints' jitter, m.
     pub noise_m: f32,
-    /// The words this person uses, per scenario (in [`SCENARIOS`] order).
+    /// The words this person uses, per scenario (in [`Scenario::ALL`] order).
     pub phrases: [&'static str; 7],
 }
 
@@ -100,7 +108,7 @@ impl Style {
         }
     }
 
-    pub fn phrase(&self, scenario: &str) -> &'static str {
-        self.phrases.get(scenario_index(scenario)).copied().unwrap_or("stop")
+    pub fn phrase(&self, scenario: Scenario) -> &'static str {
+        self.phrases[scenario.index()]
     }
 }

@@ -3,14 +3,14 @@
 
 use super::Style;
 use super::body::{Gesture, keypoints};
-use crate::cli::Setup;
 use crate::config::{ObstacleConfig, PlannerConfig, SceneConfig, SyntheticConfig};
-use crate::eval::success;
 use crate::geom::{Pose, Quat, Vec3};
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::closed_loop::{ClosedLoop, GoalSource};
 use crate::log::*;
 use crate::rng::Rng;
+use crate::scenario::{Scenario, success, success_reference};
+use crate::sim::Setup;
 use crate::sim::{PhysicalParams, SimWorld};
 use std::f32::consts::PI;
 use std::path::Path;
@@ -21,7 +21,7 @@ pub struct EpisodeSetup<'a> {
     pub planner: &'a PlannerConfig,
     /// The rod handler (configs/synthetic.toml).
     pub synthetic: &'a SyntheticConfig,
-    pub scenario: &'a str,
+    pub scenario: Scenario,
     pub subject: &'a str,
     pub style: &'a Style,
     pub seed: u64,
@@ -54,25 +54,25 @@ struct Plan {
 }
 
 /// Layouts are drawn in a frame with the robot at the origin facing +x, then placed in the world.
-fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
+fn plan(scenario: Scenario, rng: &mut Rng, spawn_z: f32) -> Plan {
     let side = if rng.unit() < 0.5 { 1.0f32 } else { -1.0 };
     let mut obstacles = Vec::new();
     let p = |x: f32, y: f32| Vec3::new(x, y, 0.0);
     let facing = |from: Vec3, to: Vec3| (to.y - from.y).atan2(to.x - from.x);
     let (person, gesture, path, walk) = match scenario {
-        "go-there" => {
+        Scenario::GoThere => {
             let (r, th) = (rng.uniform(2.5, 4.0), rng.uniform(-0.8, 0.8));
             let target = p(r * th.cos(), r * th.sin());
             let person = p(rng.uniform(0.8, 1.8), -side * rng.uniform(1.2, 2.0));
             (person, Gesture::Point(target), vec![p(0.0, 0.0), target], None)
         }
-        "come-here" => {
+        Scenario::ComeHere => {
             let (r, th) = (rng.uniform(3.0, 4.5), rng.uniform(-0.6, 0.6));
             let person = p(r * th.cos(), r * th.sin());
             let stop_at = person * ((r - 0.7) / r);
             (person, Gesture::Neutral, vec![p(0.0, 0.0), stop_at], None)
         }
-        "follow-me" => {
+        Scenario::FollowMe => {
             // The robot starts on the raised hand's side of the person, who walks ahead.
             let person = p(rng.uniform(0.1, 0.4), -side * 0.7);
             let speed = rng.uniform(0.4, 0.6);
@@ -80,7 +80,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             let v = Vec3::new(speed, 0.0, 0.0);
             (person, Gesture::RaiseHand(side), vec![p(0.0, 0.0)], Some((v, walk_s, side)))
         }
-        "come-around" => {
+        Scenario::ComeAround => {
             let w = rng.uniform(0.8, 1.2);
             let bx = rng.uniform(1.8, 2.4);
             obstacles.push(ObstacleConfig::Box { position_m: [bx, 0.0], size_m: [0.3, w, 0.2], yaw_rad: 0.0 });
@@ -90,7 +90,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             // The person faces the robot: the robot's left is the person's right.
             (person, Gesture::Sweep(-side), path, None)
         }
-        "jump-over" => {
+        Scenario::JumpOver => {
             let bx = rng.uniform(1.8, 2.4);
             let h = rng.uniform(0.10, 0.15);
             obstacles.push(ObstacleConfig::Box { position_m: [bx, 0.0], size_m: [0.3, 1.0, h], yaw_rad: 0.0 });
@@ -98,7 +98,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             // The handler leads the robot over the box at a run (configs/synthetic.toml rod_lead_m).
             (person, Gesture::WaveOverHead, vec![p(0.0, 0.0), p(bx + 1.4, 0.0)], None)
         }
-        "zigzag" => {
+        Scenario::Zigzag => {
             // Wide enough to weave through at the protocol's smallest scale (0.75): tires 1.7-1.9 m apart
             // with the path 0.7 m off the row left the robot's feet on the tires at s = 0.8 (the expert
             // replaying the demonstrations: 8% success there).
@@ -126,7 +126,7 @@ fn plan(scenario: &str, rng: &mut Rng, spawn_z: f32) -> Plan {
             (person, Gesture::ShowDirection(0.0), path, None)
         }
         // stop: the robot is being led straight ahead when the person stops it.
-        _ => {
+        Scenario::Stop => {
             let person = p(rng.uniform(2.0, 3.0), side * rng.uniform(1.5, 2.2));
             (person, Gesture::BothArmsUp, vec![p(0.0, 0.0), p(6.0, rng.uniform(-0.5, 0.5))], None)
         }
@@ -220,11 +220,50 @@ impl Rod {
 }
 
 /// The goal source of the loop: whatever the rod handler holds this period.
-struct Held(Option<Vec3>);
+/// The rod handler as the robot's goal source: leads it along the scenario's path (or, in follow me, holds the
+/// rod beside the walking person) and, once the person says stop, lowers the rod where the robot is.
+struct RodHandler {
+    rod: Rod,
+    /// Follow me: the person's velocity, how long they walk and their raised hand's side.
+    walk: Option<(Vec3, f32, f32)>,
+    beside_m: f32,
+    behind_m: f32,
+    /// Where the rod's tip is held (the robot's goal).
+    held: Option<Vec3>,
+    lowered: bool,
+    /// The path the handler meant: the planned one, and in follow me each point the rod was held at.
+    reference: Vec<Vec3>,
+}
 
-impl GoalSource for Held {
-    fn goal(&mut self, _world: &SimWorld, _robot: usize) -> Option<Vec3> {
-        self.0
+impl RodHandler {
+    /// One navigation period of leading: the robot at `robot`, the person at `person`.
+    fn lead(&mut self, robot: Vec3, person: Vec3) {
+        self.held = Some(match self.walk {
+            Some((v, _, side)) => {
+                let heading = v.truncate().normalize_or_zero();
+                let left = Vec3::new(-heading.y, heading.x, 0.0);
+                let target =
+                    person + left * (self.beside_m * side) - Vec3::new(heading.x, heading.y, 0.0) * self.behind_m;
+                self.reference.push(target);
+                target
+            }
+            None => self.rod.goal(robot),
+        });
+    }
+
+    /// Lowers the rod where the robot is (once).
+    fn lower(&mut self, robot: Vec3) {
+        if !self.lowered {
+            self.lowered = true;
+            self.held = Some(robot);
+        }
+    }
+}
+
+impl GoalSource for RodHandler {
+    fn goals(&mut self, _world: &SimWorld, out: &mut [Option<Vec3>]) -> anyhow::Result<()> {
+        out.fill(self.held);
+        Ok(())
     }
 }
 
@@ -240,14 +279,8 @@ enum Phase {
 /// Plays and records one episode of `s.scenario` to `path`.
 pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeReport> {
     let cfg = s.synthetic;
-    anyhow::ensure!(
-        super::SCENARIOS.contains(&s.scenario),
-        "`{}` is not a scenario (one of {})",
-        s.scenario,
-        super::SCENARIOS.join(", ")
-    );
     // Follow me's rod follows the walking person, not a path (no lead).
-    let lead_m = cfg.rod_lead_m.for_scenario(s.scenario).unwrap_or(0.0);
+    let lead_m = super::rod_lead_m(&cfg.rod_lead_m, s.scenario);
     let mut rng = Rng::fork(s.seed, 77);
     let setup = s.setup;
     let plan = plan(s.scenario, &mut rng, setup.robot_cfg.spawn.base_height_m);
@@ -266,7 +299,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let info = SessionInfo::new(
         SessionSource::Synthetic,
         s.subject,
-        vec![s.scenario.to_string()],
+        vec![s.scenario.name().to_string()],
         &setup.model.name,
         &setup.robot_cfg.joint_names,
         format!("lure collect --synthetic, seed {}, tracker {tracker_name}", s.seed),
@@ -281,7 +314,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
             .collect(),
     };
     w.obstacles(0, &obstacles)?;
-    w.marker(0, &MarkerMsg { kind: MarkerKind::ScenarioStart, scenario: s.scenario.to_string(), episode: 0 })?;
+    w.marker(0, &MarkerMsg { kind: MarkerKind::ScenarioStart, scenario: s.scenario.name().to_string(), episode: 0 })?;
 
     let ns = |t: f32| (f64::from(t) * 1e9).round() as u64;
     let t_gesture = rng.uniform(0.6, 1.4);
@@ -297,14 +330,19 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         w.verbal(ns(end), &v)?;
         Ok(end)
     };
-    let mut rod = Rod::new(plan.path.clone(), lead_m);
+    let mut handler = RodHandler {
+        rod: Rod::new(plan.path.clone(), lead_m),
+        walk: plan.walk,
+        beside_m: cfg.follow_beside_m,
+        behind_m: cfg.follow_behind_m,
+        held: Some(plan.robot_start.translation),
+        lowered: false,
+        reference: plan.path.clone(),
+    };
     let mut phase = Phase::Idle;
     let (mut speech_end, mut lead_start, mut stop_start, mut stop_end) = (f32::MAX, f32::MAX, f32::MAX, f32::MAX);
     let mut person = plan.person;
-    let mut held = Some(plan.robot_start.translation);
     let mut trajectory = Vec::new();
-    let mut reference: Vec<Vec3> = plan.path.clone();
-    let mut rod_lowered = false;
     let mut arrived = false;
     let mut stepped_on_obstacle = false;
     let stop_after = rng.uniform(2.5, 4.0); // stop scenario: how long the robot walks before "stop"
@@ -315,7 +353,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         // The person's timeline.
         match phase {
             Phase::Idle if t >= t_gesture => {
-                if s.scenario == "stop" {
+                if s.scenario == Scenario::Stop {
                     phase = Phase::Leading;
                     lead_start = t;
                 } else {
@@ -328,19 +366,19 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
                 lead_start = t;
             }
             Phase::Leading => {
-                let done = if s.scenario == "stop" {
+                let done = if s.scenario == Scenario::Stop {
                     t - lead_start >= stop_after
                 } else if let Some((_, walk_s, _)) = plan.walk {
                     t - lead_start >= walk_s + 1.5
                 } else {
-                    arrived |= (robot - rod.end()).truncate().length() < cfg.arrived_m;
+                    arrived |= (robot - handler.rod.end()).truncate().length() < cfg.arrived_m;
                     arrived
                 };
                 if done || t - lead_start > cfg.lead_timeout_s {
                     arrived = done;
                     phase = Phase::Stopping;
                     stop_start = t + style.reaction_s;
-                    pending_speech = Some((stop_start + style.speech_delay_s, style.phrase("stop")));
+                    pending_speech = Some((stop_start + style.speech_delay_s, style.phrase(Scenario::Stop)));
                 }
             }
             _ => {}
@@ -365,28 +403,16 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         }
         // The rod.
         if phase == Phase::Leading {
-            held = Some(match plan.walk {
-                Some((v, _, side)) => {
-                    let heading = v.truncate().normalize_or_zero();
-                    let left = Vec3::new(-heading.y, heading.x, 0.0);
-                    let target = person + left * (cfg.follow_beside_m * side)
-                        - Vec3::new(heading.x, heading.y, 0.0) * cfg.follow_behind_m;
-                    reference.push(target);
-                    target
-                }
-                None => rod.goal(robot),
-            });
+            handler.lead(robot, person);
         }
-        if phase == Phase::Stopping && t >= stop_start && !rod_lowered {
-            // The handler lowers the rod where the robot is.
-            rod_lowered = true;
-            held = Some(robot);
+        if phase == Phase::Stopping && t >= stop_start {
+            handler.lower(robot);
         }
         // Gesture in force.
         let (gesture, since) = match phase {
             Phase::Idle => (Gesture::Neutral, 0.0),
             Phase::Stopping if t >= stop_start => (Gesture::BothArmsUp, t - stop_start),
-            Phase::Leading if s.scenario == "stop" => (Gesture::Neutral, 0.0),
+            Phase::Leading if s.scenario == Scenario::Stop => (Gesture::Neutral, 0.0),
             _ => (plan.gesture, t - t_gesture),
         };
         let ramp = if gesture == Gesture::Neutral { 1.0 } else { (since / 0.4).min(1.0) };
@@ -407,7 +433,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         }
         let t_ns = ns(t);
         w.human(t_ns, &h)?;
-        if let Some(g) = held {
+        if let Some(g) = handler.held {
             let tip = [g.x, g.y, cfg.rod_tip_height_m];
             w.rod(t_ns, &RodMsg { tip_m: tip, goal_m: [g.x, g.y, 0.0], tracked: true })?;
         }
@@ -418,14 +444,13 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
         if t >= stop_end + 0.8 {
             break;
         }
-        let mut src = Held(held);
-        lp.nav_step(&mut src);
+        lp.nav_step(&mut handler)?;
         t += DT;
     }
     w.finish()?;
     let obstacles: Vec<(ObstacleConfig, bool)> = plan.obstacles.iter().map(|o| (o.clone(), false)).collect();
     // Judged as the evaluation judges it (stop: against the rod's last goal, the one written last).
-    let reference = crate::eval::success_reference(s.scenario, &reference, held);
+    let reference = success_reference(s.scenario, &handler.reference, handler.held);
     let mut outcome = success(s.scenario, &obstacles, &reference, &trajectory, stepped_on_obstacle);
     if !arrived {
         outcome.success = false;

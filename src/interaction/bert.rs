@@ -3,7 +3,7 @@
 //! with its "query: " prefix) or any BERT sentence-transformer (no prefix). Attention-masked mean pooling
 //! over the last hidden states, then unit length, as both define their embeddings.
 
-use super::text::{TextEncoder, TextError};
+use super::encoder::{TextEncoder, TextError};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
 use candle_transformers::models::bert::{BertModel, Config};

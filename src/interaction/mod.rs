@@ -4,6 +4,7 @@ pub mod gesture;
 
 pub use gesture::{GESTURE_DIM, gesture_command};
 pub mod bert;
+pub mod encoder;
 pub mod paraphrase;
 pub mod text;
 pub mod verbal;

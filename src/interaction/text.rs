@@ -4,6 +4,7 @@
 //! policy stores its encoder's identity and refuses another.
 
 use super::bert::{BertEncoder, BertFamily};
+pub use super::encoder::{TextEncoder, TextError};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -46,22 +47,6 @@ impl EncoderSpec {
             Self::Bert(family, dir) => Box::new(BertEncoder::load(dir, *family)?),
         })
     }
-}
-
-/// Why a text could not be embedded.
-#[derive(Debug, thiserror::Error)]
-pub enum TextError {
-    #[error("text encoder {encoder}: {message}")]
-    Encoder { encoder: String, message: String },
-}
-
-/// Sentence embeddings of verbal commands.
-pub trait TextEncoder: Send {
-    /// The embedding space's identity (model, revision, pooling): equal identities, comparable vectors.
-    fn identity(&self) -> String;
-    fn dim(&self) -> usize;
-    /// Unit-length embeddings, one per text, in order.
-    fn embed_batch(&self, texts: &[&str]) -> Result<Vec<Vec<f32>>, TextError>;
 }
 
 /// The embedded default.

@@ -13,10 +13,35 @@ use crate::sim::SimWorld;
 /// Control periods per navigation period: 5 x 0.02 s = 10 Hz.
 pub const NAV_DECIMATION: usize = 5;
 
-/// Proposes goals at the navigation rate.
+/// Proposes every robot's goal at the navigation rate, in one call (so a policy runs one batched forward
+/// pass for all robots).
 pub trait GoalSource {
-    /// The goal of robot `robot` (world frame; its z is ignored), or `None` to stand.
-    fn goal(&mut self, world: &SimWorld, robot: usize) -> Option<Vec3>;
+    /// Writes each robot's goal into `out` (one slot per robot; world frame, z ignored; `None`: stand).
+    fn goals(&mut self, world: &SimWorld, out: &mut [Option<Vec3>]) -> anyhow::Result<()>;
+}
+
+/// One goal for every robot, or none (stand): a held rod, a live rod.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Held(pub Option<Vec3>);
+
+impl GoalSource for Held {
+    fn goals(&mut self, _world: &SimWorld, out: &mut [Option<Vec3>]) -> anyhow::Result<()> {
+        out.fill(self.0);
+        Ok(())
+    }
+}
+
+/// Goals already chosen, one per robot.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Fixed(pub Vec<Option<Vec3>>);
+
+impl GoalSource for Fixed {
+    fn goals(&mut self, _world: &SimWorld, out: &mut [Option<Vec3>]) -> anyhow::Result<()> {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.0.get(i).copied().flatten();
+        }
+        Ok(())
+    }
 }
 
 /// Robots in a world, each with its tracker, driven toward goals.
@@ -41,10 +66,19 @@ impl<T: VelocityTracker> ClosedLoop<T> {
     }
 
     /// One navigation period (0.1 s): ask `source` for every robot's goal, then run the control periods.
-    pub fn nav_step(&mut self, source: &mut dyn GoalSource) {
-        for i in 0..self.trackers.len() {
-            self.goals[i] = source.goal(&self.world, i);
-        }
+    pub fn nav_step(&mut self, source: &mut dyn GoalSource) -> anyhow::Result<()> {
+        self.ask(source)?;
+        self.nav_period();
+        Ok(())
+    }
+
+    /// Asks `source` for every robot's goal (held until the next ask).
+    pub fn ask(&mut self, source: &mut dyn GoalSource) -> anyhow::Result<()> {
+        source.goals(&self.world, &mut self.goals)
+    }
+
+    /// The control periods of one navigation period toward the held goals.
+    pub fn nav_period(&mut self) {
         for _ in 0..NAV_DECIMATION {
             self.control_step();
         }

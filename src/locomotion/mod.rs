@@ -17,3 +17,4 @@ pub mod obs;
 pub mod policy;
 pub mod ppo;
 pub mod rollout;
+pub mod train;

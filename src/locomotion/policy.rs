@@ -37,7 +37,7 @@ pub fn record_path(policy: &Path) -> PathBuf {
     crate::nn::sidecar(policy, ".json")
 }
 
-/// The keys of a trained tracker's config that may be changed when it runs (`--tracker-set`): they act around
+/// The keys of a trained tracker's config that may be changed when it runs (`--set tracker.KEY=VALUE` where a learned tracker runs): they act around
 /// the network, not inside it. The others shape its network or only its training.
 pub const RUN_TIME_KEYS: [&str; 4] =
     ["prior_terrain_margin_m", "prior_follow_terrain", "yaw_rate_integral_per_s", "yaw_rate_integral_max_radps"];
@@ -55,7 +55,7 @@ pub fn with_run_time_sets(
         let key = set.split_once('=').map_or(set.as_str(), |(k, _)| k).trim();
         anyhow::ensure!(
             RUN_TIME_KEYS.contains(&key),
-            "--tracker-set `{set}`: `{key}` is not a run-time option of a trained tracker; those are {}",
+            "--set `tracker.{set}`: `{key}` is not a run-time option of a trained tracker; those are {}",
             RUN_TIME_KEYS.join(", ")
         );
     }
@@ -69,12 +69,10 @@ impl PolicyTracker {
         let rec_path = record_path(policy);
         let text =
             std::fs::read_to_string(&rec_path).with_context(|| format!("policy record {}", rec_path.display()))?;
-        let rec: serde_json::Value =
-            serde_json::from_str(&text).with_context(|| format!("{} is not JSON", rec_path.display()))?;
-        let cfg: TrackerTrainConfig = serde_json::from_value(rec["config"].clone())
-            .with_context(|| format!("{}: key `config` is not a tracker training config", rec_path.display()))?;
-        let cfg = with_run_time_sets(&cfg, &format!("{} `config`", rec_path.display()), sets)?;
-        let trained_dim = rec["obs_dim"].as_u64().unwrap_or(0) as usize;
+        let rec: super::train::TrainRecord = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a tracker training record", rec_path.display()))?;
+        let cfg = with_run_time_sets(&rec.config, &format!("{} `config`", rec_path.display()), sets)?;
+        let trained_dim = rec.obs_dim;
         let dim = obs_dim(sim.heightmap.nx * sim.heightmap.ny);
         anyhow::ensure!(
             trained_dim == dim,
@@ -210,7 +208,7 @@ pub fn tracker_factory(
     let learned = match policy {
         Some(p) => Some(PolicyTracker::load(&p, sim, model, sets).map_err(|e| format!("{e:#}"))),
         None if !sets.is_empty() => {
-            Some(Err(format!("--tracker-set {}: only a learned tracker has run-time options", sets.join(" "))))
+            Some(Err(format!("--set tracker.{}: only a learned tracker has run-time options", sets.join(" tracker."))))
         }
         None => None,
     };

@@ -7,6 +7,7 @@ use super::LogError;
 use super::messages::*;
 use super::writer::{LogWriter, WriterOptions};
 use crate::config::ObstacleConfig;
+use crate::scenario::Scenario;
 use std::path::Path;
 
 /// Rates of the stand-in session.
@@ -15,7 +16,7 @@ pub const STATE_HZ: u64 = 10;
 /// Each episode lasts this long, s, and ends with "stop".
 pub const EPISODE_S: u64 = 20;
 /// Scenarios cycled through, one per episode.
-pub const SCENARIOS: [&str; 3] = ["go-there", "come-around", "zigzag"];
+pub const SCENARIOS: [Scenario; 3] = [Scenario::GoThere, Scenario::ComeAround, Scenario::Zigzag];
 
 /// The obstacles of the stand-in session.
 pub fn obstacles() -> ObstaclesMsg {
@@ -75,7 +76,7 @@ pub fn write(path: &Path, seconds: u64, subject: &str) -> Result<u64, LogError> 
         schema_version: SCHEMA_VERSION,
         source: SessionSource::Synthetic,
         subject: subject.into(),
-        scenarios: SCENARIOS.iter().map(|s| s.to_string()).collect(),
+        scenarios: SCENARIOS.iter().map(|s| s.name().to_string()).collect(),
         robot_model: "go2_lure".into(),
         joint_names: (0..12).map(|j| format!("joint_{j}")).collect(),
         software_version: env!("CARGO_PKG_VERSION").into(),
@@ -90,7 +91,7 @@ pub fn write(path: &Path, seconds: u64, subject: &str) -> Result<u64, LogError> 
         let t = t_ns as f64 * 1e-9;
         if k % (EPISODE_S * HUMAN_HZ) == 0 {
             let episode = (k / (EPISODE_S * HUMAN_HZ)) as usize;
-            let scenario = SCENARIOS[episode % SCENARIOS.len()].to_string();
+            let scenario = SCENARIOS[episode % SCENARIOS.len()].name().to_string();
             w.marker(t_ns, &MarkerMsg { kind: MarkerKind::ScenarioStart, scenario, episode: episode as u32 })?;
         }
         w.human(t_ns, &human_at(t))?;

@@ -7,7 +7,7 @@
 use super::data::{Dataset, loss};
 use super::policy::NavPolicy;
 use super::rollout::RolloutSetup;
-use super::train::{EpisodeRef, Round, Split, on_policy, split_demonstrations};
+use super::rounds::{EpisodeRef, Round, Split, on_policy, split_demonstrations};
 use crate::nn::{Adam, Mlp};
 use crate::rng::Rng;
 use candle_core::{DType, Device, Tensor};

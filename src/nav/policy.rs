@@ -3,149 +3,13 @@
 //! gravity-aligned robot frame. An MLP (candle) saved as safetensors with its input layout and the text
 //! encoder's identity beside it (`FILE.json`), so a policy never meets inputs it was not trained on.
 
-use crate::geom::{Pose, Vec3};
-use crate::interaction::{GESTURE_DIM, gesture_command};
-use crate::log::HumanMsg;
+pub use super::obs::{NavLayout, STATE_DIM, StateInputs};
 use crate::nn::Mlp;
 use anyhow::Context;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// What the policy reads, in order: gesture, text embedding, obstacle map (row-major, x then y), state.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct NavLayout {
-    pub gesture_dim: usize,
-    pub text_dim: usize,
-    /// The text encoder's identity ([`crate::interaction::text::TextEncoder::identity`]).
-    pub encoder: String,
-    pub map_nx: usize,
-    pub map_ny: usize,
-    /// With `velocity`, the base velocity (x, y) in the gravity-aligned frame and the yaw rate; then, with
-    /// `previous_goal`, the goal the robot was sent to one step before, in the current frame (the policy's
-    /// memory).
-    pub state_dim: usize,
-    #[serde(default = "yes")]
-    pub velocity: bool,
-    #[serde(default)]
-    pub previous_goal: bool,
-    /// Then, with `command_clock`, the seconds since the verbal command in force was given / 10 (at most 2).
-    #[serde(default)]
-    pub command_clock: bool,
-}
-
-fn yes() -> bool {
-    true
-}
-
-/// Velocity (x, y) and yaw rate.
-pub const STATE_DIM: usize = 3;
-
-/// Which robot-state inputs the policy reads (`configs/nav.toml`: `velocity_input`, `previous_goal`,
-/// `command_clock`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct StateInputs {
-    pub velocity: bool,
-    pub previous_goal: bool,
-    pub command_clock: bool,
-}
-
-impl NavLayout {
-    pub fn new(encoder: String, text_dim: usize, map_nx: usize, map_ny: usize, state: StateInputs) -> Self {
-        let StateInputs { velocity, previous_goal, command_clock } = state;
-        let state_dim = STATE_DIM * usize::from(velocity) + 2 * usize::from(previous_goal) + usize::from(command_clock);
-        Self {
-            gesture_dim: GESTURE_DIM,
-            text_dim,
-            encoder,
-            map_nx,
-            map_ny,
-            state_dim,
-            velocity,
-            previous_goal,
-            command_clock,
-        }
-    }
-
-    /// This layout with the robot-state inputs (velocity, last goal, command clock) of `other`: what a
-    /// policy reads of the robot is its own choice, the encoder and the map are the data's.
-    pub fn with_state_inputs_of(&self, other: &NavLayout) -> NavLayout {
-        NavLayout {
-            state_dim: other.state_dim,
-            velocity: other.velocity,
-            previous_goal: other.previous_goal,
-            command_clock: other.command_clock,
-            ..self.clone()
-        }
-    }
-
-    pub fn input_dim(&self) -> usize {
-        self.gesture_dim + self.text_dim + self.map_nx * self.map_ny + self.state_dim
-    }
-
-    /// The first difference from `other`, as (field, this, other).
-    pub fn mismatch(&self, other: &NavLayout) -> Option<(&'static str, String, String)> {
-        let f = |n: &'static str, a: String, b: String| (a != b).then_some((n, a, b));
-        f("encoder", self.encoder.clone(), other.encoder.clone())
-            .or_else(|| f("text_dim", self.text_dim.to_string(), other.text_dim.to_string()))
-            .or_else(|| f("gesture_dim", self.gesture_dim.to_string(), other.gesture_dim.to_string()))
-            .or_else(|| f("map_nx", self.map_nx.to_string(), other.map_nx.to_string()))
-            .or_else(|| f("map_ny", self.map_ny.to_string(), other.map_ny.to_string()))
-            .or_else(|| f("state_dim", self.state_dim.to_string(), other.state_dim.to_string()))
-            .or_else(|| f("velocity", self.velocity.to_string(), other.velocity.to_string()))
-            .or_else(|| f("previous_goal", self.previous_goal.to_string(), other.previous_goal.to_string()))
-            .or_else(|| f("command_clock", self.command_clock.to_string(), other.command_clock.to_string()))
-    }
-}
-
-/// One input row. `human` absent (not tracked): a zero gesture.
-#[allow(clippy::too_many_arguments)]
-pub fn input_row(
-    layout: &NavLayout,
-    human: Option<&HumanMsg>,
-    gesture_noise: Option<&mut dyn FnMut() -> f32>,
-    text: &[f32],
-    obstacle_map: &[u8],
-    world_from_base: &Pose,
-    linvel_world: Vec3,
-    yaw_rate: f32,
-    command_age_s: f32,
-    previous_goal_world: Option<Vec3>,
-    out: &mut Vec<f32>,
-) {
-    out.clear();
-    match human {
-        Some(h) => {
-            let mut h = h.clone();
-            if let Some(noise) = gesture_noise {
-                for k in h.arm_keypoints_mut() {
-                    for c in k.iter_mut() {
-                        *c += noise();
-                    }
-                }
-            }
-            out.extend_from_slice(&gesture_command(&h, world_from_base));
-        }
-        None => out.extend(std::iter::repeat_n(0.0, GESTURE_DIM)),
-    }
-    out.extend(text.iter().copied().chain(std::iter::repeat(0.0)).take(layout.text_dim));
-    let cells = layout.map_nx * layout.map_ny;
-    out.extend(obstacle_map.iter().map(|c| f32::from(*c)).chain(std::iter::repeat(0.0)).take(cells));
-    if layout.velocity {
-        let heading = crate::geom::yaw_frame(world_from_base).rotation;
-        let v = heading.inverse() * linvel_world;
-        out.extend_from_slice(&[v.x, v.y, yaw_rate]);
-    }
-    if layout.previous_goal {
-        let g = previous_goal_world
-            .map_or(Vec3::ZERO, |g| crate::geom::yaw_frame(world_from_base).inverse().transform_point(g));
-        out.extend_from_slice(&[g.x, g.y]);
-    }
-    if layout.command_clock {
-        out.push((command_age_s / 10.0).clamp(0.0, 2.0));
-    }
-}
 
 /// What is saved beside the weights.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -326,52 +190,6 @@ mod tests {
 
     fn layout() -> NavLayout {
         layout_with(true, true, true)
-    }
-
-    /// The row of a robot at (1, 0) facing +y, moving 0.5 m/s along +y and turning at 0.2 rad/s, its last
-    /// goal at (1, 2), 25 s after the command, with no person, an all-ones text and a full map.
-    fn test_row(l: &NavLayout) -> Vec<f32> {
-        let pose =
-            Pose::from_parts(Vec3::new(1.0, 0.0, 0.3), crate::geom::Quat::from_rotation_z(std::f32::consts::FRAC_PI_2));
-        let last_goal = Some(Vec3::new(1.0, 2.0, 0.0));
-        let mut out = Vec::new();
-        input_row(
-            l,
-            None,
-            None,
-            &[1.0; 8],
-            &[1u8; 20],
-            &pose,
-            Vec3::new(0.0, 0.5, 0.0),
-            0.2,
-            25.0,
-            last_goal,
-            &mut out,
-        );
-        out
-    }
-
-    #[test]
-    fn input_rows_have_the_layout_and_units() {
-        let l = layout();
-        let out = test_row(&l);
-        assert_eq!(out.len(), l.input_dim());
-        assert_eq!(&out[..18], &[0.0; 18]);
-        assert_eq!(&out[18..26], &[1.0; 8]);
-        assert_eq!(&out[26..46], &[1.0; 20]);
-        // Moving along world +y while facing +y: forward in the robot frame.
-        let s = &out[46..];
-        assert!((s[0] - 0.5).abs() < 1e-5 && s[1].abs() < 1e-5 && (s[2] - 0.2).abs() < 1e-6, "{s:?}");
-        // The last goal, 2 m ahead of the robot (facing +y).
-        assert!((s[3] - 2.0).abs() < 1e-5 && s[4].abs() < 1e-5, "{s:?}");
-        // 25 s since the command, / 10, at most 2.
-        assert_eq!(s[5], 2.0);
-        // Without the velocity input the state is the last goal and the clock alone.
-        let l = layout_with(false, true, true);
-        let out = test_row(&l);
-        assert_eq!((l.state_dim, out.len()), (3, l.input_dim()));
-        let s = &out[46..];
-        assert!((s[0] - 2.0).abs() < 1e-5 && s[1].abs() < 1e-5 && s[2] == 2.0, "{s:?}");
     }
 
     #[test]

@@ -7,7 +7,7 @@ pub use adam::Adam;
 use candle_core::{DType, Device, Module, Result, Tensor, Var};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
 
-/// Fixes the thread counts candle reads, unless the environment already does; [`crate::cli::run`] calls it
+/// Fixes the thread counts candle reads, unless the environment already does; the command line calls it
 /// first thing, before any thread exists (`std::env::set_var` is only sound then).
 ///
 /// - `RAYON_NUM_THREADS`: candle 0.11 reads it on every matrix product and, when it is unset, counts the

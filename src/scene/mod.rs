@@ -3,19 +3,23 @@
 //! trajectory), split into episodes at each verbal "stop" (paper V-C), replayable in the simulator.
 
 pub mod heightmap;
+pub mod scaling;
 
 use crate::config::{RobotConfig, SceneConfig, SimConfig};
 use crate::geom::{Pose, Quat, Vec3};
 use crate::log::{HumanMsg, MarkerKind, ObstacleMsg, Session};
 use crate::robot::RobotModel;
+use crate::scenario::Scenario;
 use crate::sim::{NUM_JOINTS, PhysicalParams, SimWorld};
+use anyhow::Context;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// One episode: from the session start or a "stop" to the next "stop" (included) or the end.
 #[derive(Debug, Clone)]
 pub struct Episode {
     pub index: usize,
-    pub scenario: String,
+    pub scenario: Scenario,
     pub start_ns: u64,
     pub end_ns: u64,
     /// The robot's recorded base pose and joints at the start.
@@ -63,21 +67,29 @@ fn slice<T: Clone>(v: &[(u64, T)], t0: u64, t1: u64) -> Vec<(u64, T)> {
     v[a..b.max(a)].to_vec()
 }
 
-/// The scenario in force at `t` (an episode's first command): the latest scenario-start marker at or before it, else the session's first.
-fn scenario_at(session: &Session, t: u64) -> String {
-    session
+/// The scenario in force at `t` (an episode's first command): the latest scenario-start marker at or before
+/// it, else the session's first. A name that is not a scenario, or none at all, is an error naming the log.
+fn scenario_at(session: &Session, t: u64) -> anyhow::Result<Scenario> {
+    let name = session
         .markers
         .iter()
         .take_while(|(mt, _)| *mt <= t)
         .filter(|(_, m)| m.kind == MarkerKind::ScenarioStart)
         .last()
         .map(|(_, m)| m.scenario.clone())
-        .or_else(|| session.info.scenarios.first().cloned())
-        .unwrap_or_else(|| "unknown".into())
+        .or_else(|| session.info.scenarios.first().cloned());
+    let Some(name) = name else {
+        anyhow::bail!(
+            "{}: no scenario for the episode at {:.3} s (no /lure/markers scenario start and no scenario in the session info)",
+            session.path.display(),
+            t as f64 * 1e-9
+        );
+    };
+    name.parse().map_err(|e| anyhow::anyhow!("{}: /lure/markers: {e}", session.path.display()))
 }
 
 /// Rebuilds a session's scene and splits it into episodes.
-pub fn reconstruct(session: &Session) -> Scene {
+pub fn reconstruct(session: &Session) -> anyhow::Result<Scene> {
     let (first, last) = session.span_ns();
     let obstacles = session.obstacles.first().map(|(_, o)| o.obstacles.clone()).unwrap_or_default();
     let terrain = SceneConfig {
@@ -107,7 +119,7 @@ pub fn reconstruct(session: &Session) -> Scene {
         let first_command = session.verbal.iter().map(|(t, _)| *t).find(|t| *t >= start).unwrap_or(start);
         episodes.push(Episode {
             index: episodes.len(),
-            scenario: scenario_at(session, first_command),
+            scenario: scenario_at(session, first_command)?,
             start_ns: start,
             end_ns: t1,
             start_pose,
@@ -123,7 +135,40 @@ pub fn reconstruct(session: &Session) -> Scene {
             states: robot,
         });
     }
-    Scene { subject: session.info.subject.clone(), terrain, obstacles, episodes }
+    Ok(Scene { subject: session.info.subject.clone(), terrain, obstacles, episodes })
+}
+
+/// Every session under `dir` of the given subjects (all when empty), reconstructed, in path order.
+pub fn load_dir(dir: &Path, subjects: &[String]) -> anyhow::Result<Vec<(PathBuf, Scene)>> {
+    anyhow::ensure!(
+        dir.is_dir(),
+        "--data {}: no such directory (make the default data set with `lure collect --synthetic --dataset --out {}`)",
+        dir.display(),
+        dir.display()
+    );
+    let mut files = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).with_context(|| format!("reading {}", d.display()))? {
+            let p = entry?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "mcap") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let s = crate::log::read_session(&f).with_context(|| format!("reading {}", f.display()))?;
+        if !subjects.is_empty() && !subjects.contains(&s.info.subject) {
+            continue;
+        }
+        out.push((f.clone(), reconstruct(&s).with_context(|| format!("reconstructing {}", f.display()))?));
+    }
+    anyhow::ensure!(!out.is_empty(), "--data {}: no sessions of subjects {subjects:?}", dir.display());
+    Ok(out)
 }
 
 impl Scene {

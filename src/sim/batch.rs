@@ -4,7 +4,7 @@
 //! per thread, so with one thread all robots share one world). Robots never collide with each other
 //! (collision groups), so both simulate the same thing; `lure bench sim --layout` measures which is faster:
 //! shared, because rapier solves the thigh and calf joints of 16 or more robots in one world four at a
-//! time with SIMD (README, "Simulator"). Worlds are independent, so with `separate` results do not depend
+//! time with SIMD (assets/benchmarks/README.md). Worlds are independent, so with `separate` results do not depend
 //! on the thread count; with `shared` they depend on which robots share a world, i.e. on the thread count.
 
 use super::robot::PhysicalParams;

@@ -7,6 +7,7 @@ mod randomize;
 mod robot;
 pub mod scripted;
 mod sensing;
+pub mod setup;
 mod terrain;
 mod world;
 
@@ -14,5 +15,6 @@ pub use batch::{BatchSim, Layout};
 pub use randomize::{PushSchedule, sample_params};
 pub use robot::{NUM_FEET, NUM_JOINTS, PhysicalParams, RobotState, SimRobot};
 pub use sensing::{HeightMap, axis_sample, axis_spacing, grid_points};
+pub use setup::Setup;
 pub use terrain::{ROBOT_GROUP, TERRAIN_GROUP, Terrain};
 pub use world::SimWorld;

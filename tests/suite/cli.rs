@@ -89,7 +89,7 @@ fn bench_sim_json_has_the_contract_keys() {
 
 #[test]
 fn config_show_resolves_overrides() {
-    let o = lure(&["config", "show", "robot", "--set", "pd.kp_nm_per_rad=30"]);
+    let o = lure(&["config", "show", "robot", "--set", "robot.pd.kp_nm_per_rad=30"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("kp_nm_per_rad = 30"), "{}", stdout(&o));
     let o = lure(&["config", "show"]);
@@ -114,12 +114,32 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         vec!["sim", "--set", "sim.dt_s=fast"],
         vec!["sim", "--set", "nonsense"],
         vec!["config", "show", "weather"],
+        vec!["config", "show", "robot", "--set", "pd.kp_nm_per_rad=30"],
         vec!["sim", "--seconds", "-1"],
         vec!["bench", "sim", "--robots", "0"],
     ] {
         let o = lure(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).starts_with("error:") && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// `--set CONFIG.KEY=VALUE` is the one override flag: an unknown config, one the command does not read and an
+/// unknown key are each an error naming it; the old per-config flags are gone.
+#[test]
+fn one_override_flag_names_what_is_wrong() {
+    for (args, says) in [
+        (vec!["sim", "--set", "navv.seed=2"], "unknown config `navv`"),
+        (vec!["sim", "--set", "nav.seed=2"], "does not read the `nav` config"),
+        (vec!["sim", "--set", "robot.pd.stiff=2"], "pd.stiff"),
+        (vec!["sim", "--set", "tracker.prior_terrain_margin_m=0.05"], "has no tracker"),
+        (vec!["collect", "--synthetic", "--out", "x.mcap", "--set", "synthetic.rod_lead_m.jumpover=1"], "jumpover"),
+        (vec!["train", "nav", "--data", "/nonexistent", "--out", "x", "--nset", "seed=2"], "--nset"),
+        (vec!["collect", "--synthetic", "--out", "x.mcap", "--scenario", "swim"], "swim"),
+    ] {
+        let o = lure(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says) && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
     }
 }
 
@@ -149,6 +169,9 @@ fn eval_tracker_json_has_the_contract_keys() {
     let o = lure(&["eval", "tracker", "--robots", "1", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // Without --tracker, the shipped tracker is evaluated, as every other command walks with it.
+    let tracker = v["tracker"].as_str().unwrap_or_default();
+    assert!(tracker.contains("assets/policies/tracker.safetensors"), "{tracker}");
     for key in ["lin_vel_error_mps", "yaw_rate_error_radps", "fall_rate", "stand_drift_m", "box_clear_rate"] {
         assert!(v.get(key).is_some(), "missing {key}: {v}");
     }
@@ -175,13 +198,13 @@ fn train_then_eval_a_policy() {
     let dir = tempfile::tempdir().unwrap();
     let policy = dir.path().join("p.safetensors");
     let p = policy.to_str().unwrap();
-    let small = ["--tset", "envs=4", "--tset", "hidden=[32]", "--tset", "checkpoint_every=1"];
+    let small = ["--set", "tracker.envs=4", "--set", "tracker.hidden=[32]", "--set", "tracker.checkpoint_every=1"];
     let record = |name: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
     };
-    let stages = "stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}, \
+    let stages = "tracker.stages=[{iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}, \
                   {iterations=1, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
-    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=2", "--tset", stages];
+    let mut args = vec!["train", "tracker", "--out", p, "--set", "tracker.iterations=2", "--set", stages];
     args.extend(small);
     let o = lure(&args);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -202,8 +225,9 @@ fn train_then_eval_a_policy() {
     assert_eq!(third["curriculum_levels"].as_array().map(Vec::len), Some(4), "{third}");
     assert!(first.get("curriculum_levels").is_none(), "{first}");
     // Resuming a longer run of two stages: stage 1 goes on to 3 iterations, the last stage (the policy) to 2.
-    let stages = "stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
-    let mut args = vec!["train", "tracker", "--out", p, "--tset", "iterations=3", "--tset", stages, "--resume"];
+    let stages =
+        "tracker.stages=[{iterations=2, set=[\"ppo.learning_rate=0.0001\", \"curriculum.obstacle_probability=0.5\"]}]";
+    let mut args = vec!["train", "tracker", "--out", p, "--set", "tracker.iterations=3", "--set", stages, "--resume"];
     args.extend(small);
     let o = lure(&args);
     assert!(o.status.success() && stderr(&o).contains("iter     3/3"), "{}", stderr(&o));

@@ -23,10 +23,10 @@ fn synthetic_episodes_meet_their_scenarios_criteria() {
         assert!(o.status.success(), "{scenario}: {err}");
         assert!(err.contains("1/1 meet"), "{scenario}: {err}");
         let s = lure::log::read_session(&out).unwrap();
-        let scene = lure::scene::reconstruct(&s);
+        let scene = lure::scene::reconstruct(&s).unwrap();
         assert_eq!(scene.episodes.len(), 1, "{scenario}");
         let e = &scene.episodes[0];
-        assert_eq!(e.scenario, scenario);
+        assert_eq!(e.scenario.name(), scenario);
         assert!(e.commands.last().is_some_and(|(_, t)| lure::scene::is_stop(t)), "{scenario}: {:?}", e.commands);
         // 10 Hz keypoints and goals.
         let hz = e.gestures.len() as f64 / e.duration_s();

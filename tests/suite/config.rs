@@ -52,13 +52,32 @@ fn the_box_scene_is_the_tracker_protocols_box() {
     assert_eq!(scene.obstacles, lure::locomotion::eval::box_scene(0.15).obstacles);
 }
 
+/// The struct's `Default` (what its field docs state) is what the shipped file holds, but for what `lists`
+/// copies from the file into the default: lists the file gives as examples (the tracker's training stages, the
+/// mocap scene's obstacles), whose default is empty.
+fn default_is_the_file<T: ConfigFile + PartialEq + std::fmt::Debug>(lists: impl Fn(&T, &mut T)) {
+    let file: T = config::parse_str(T::EMBEDDED, T::DEFAULT_PATH, &[]).unwrap();
+    let mut default = T::default();
+    lists(&file, &mut default);
+    assert_eq!(file, default, "{}: the file and the struct's Default differ", T::DEFAULT_PATH);
+}
+
+fn none<T>(_: &T, _: &mut T) {}
+
 #[test]
 fn defaults_equal_the_shipped_files() {
-    // The struct defaults document the same values the files hold.
-    let robot: RobotConfig = config::parse_str(RobotConfig::EMBEDDED, "robot", &[]).unwrap();
-    assert_eq!(robot, RobotConfig::default());
-    let sim: SimConfig = config::parse_str(SimConfig::EMBEDDED, "sim", &[]).unwrap();
-    assert_eq!(sim, SimConfig::default());
+    use lure::config::{MocapConfig, NavConfig, PlannerConfig, SyntheticConfig, TrackerTrainConfig};
+    default_is_the_file::<RobotConfig>(none);
+    default_is_the_file::<SimConfig>(none);
+    default_is_the_file::<PlannerConfig>(none);
+    default_is_the_file::<TrackerTrainConfig>(|f, d| d.stages.clone_from(&f.stages));
+    default_is_the_file::<MocapConfig>(|f, d| d.obstacles.clone_from(&f.obstacles));
+    default_is_the_file::<NavConfig>(none);
+    default_is_the_file::<SyntheticConfig>(none);
+    // The flat scene is the scene default.
+    default_is_the_file::<SceneConfig>(none);
+    // Every config is listed above.
+    assert_eq!(config::KNOWN.len(), 8);
 }
 
 #[test]

@@ -196,7 +196,7 @@ fn reads_the_python_written_fixture() {
     assert!(s.obstacles[0].1.obstacles[1].distractor);
     assert_eq!(s.verbal[1].1.source, VerbalSource::Typed);
     assert!((s.robot[10].1.position_m[0] - 1.0).abs() < 1e-6);
-    let scene = lure::scene::reconstruct(&s);
+    let scene = lure::scene::reconstruct(&s).unwrap();
     assert_eq!(scene.episodes.len(), 1);
-    assert_eq!(scene.episodes[0].scenario, "come-here");
+    assert_eq!(scene.episodes[0].scenario.name(), "come-here");
 }

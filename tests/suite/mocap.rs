@@ -298,9 +298,9 @@ fn collect_records_what_a_natnet_server_sends() {
         assert!((h.right_elbow_m[2] - 1.13).abs() < 1e-4 && (h.right_elbow_m[1] - 0.2).abs() < 1e-4);
         assert!(s.robot.len() >= 18 && s.rod.len() >= 18);
         assert_eq!(s.info.subject, "7");
-        let scene = lure::scene::reconstruct(&s);
+        let scene = lure::scene::reconstruct(&s).unwrap();
         assert_eq!(scene.episodes.len(), 1);
-        assert_eq!(scene.episodes[0].scenario, "go-there");
+        assert_eq!(scene.episodes[0].scenario.name(), "go-there");
     }
 }
 
@@ -310,7 +310,7 @@ fn collect_without_a_server_times_out_with_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_lure"))
         .args(["collect", "--mocap", &format!("natnet://127.0.0.1:{port}"), "--natnet-mode", "unicast"])
-        .args(["--verbal", "none", "--mset", "connect_timeout_s=0.5", "--out"])
+        .args(["--verbal", "none", "--set", "mocap.connect_timeout_s=0.5", "--out"])
         .arg(dir.path().join("x.mcap"))
         .current_dir(repo())
         .output()

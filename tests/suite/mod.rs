@@ -8,6 +8,7 @@ mod physics;
 mod robot;
 mod scene;
 mod sensing;
+mod structure;
 mod text;
 mod train;
 mod util;

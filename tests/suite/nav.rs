@@ -39,14 +39,14 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let lure_p = dir.path().join("lure.safetensors");
     let bc_p = dir.path().join("bc.safetensors");
     let small = [
-        "--nset",
-        "dagger_iterations=3",
-        "--nset",
-        "epochs=30",
-        "--nset",
-        "hidden=[64]",
-        "--nset",
-        "robots_per_episode=2",
+        "--set",
+        "nav.dagger_iterations=3",
+        "--set",
+        "nav.epochs=30",
+        "--set",
+        "nav.hidden=[64]",
+        "--set",
+        "nav.robots_per_episode=2",
     ];
     let mut args = vec!["train", "nav", "--method", "lure", "--data", &data, "--out", lure_p.to_str().unwrap()];
     args.extend(small);
@@ -73,8 +73,8 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     // settle it, so this check keeps the one scene it was sized on.
     let gail_p = dir.path().join("gail.safetensors");
     let mut args = vec!["train", "nav", "--method", "gail", "--data", &data, "--out", gail_p.to_str().unwrap()];
-    args.extend(["--nset", "dagger_iterations=5", "--nset", "epochs=30", "--nset", "hidden=[64]"]);
-    args.extend(["--nset", "robots_per_episode=2", "--nset", "scenes_per_episode=1"]);
+    args.extend(["--set", "nav.dagger_iterations=5", "--set", "nav.epochs=30", "--set", "nav.hidden=[64]"]);
+    args.extend(["--set", "nav.robots_per_episode=2", "--set", "nav.scenes_per_episode=1"]);
     ok(&lure(&args));
     let v = val_losses(&gail_p, "val_loss");
     assert_eq!(v.len(), 6, "untrained + 5 rounds: {v:?}");
@@ -93,8 +93,8 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
         "--robots",
         "1",
         "--json",
-        "--nset",
-        "eval_scales=[1.0]",
+        "--set",
+        "nav.eval_scales=[1.0]",
         "--report",
         report.to_str().unwrap(),
         "--plots",
@@ -161,7 +161,7 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
 
     // One scenario alone: the same runs as in the whole evaluation; a name that is no scenario is refused.
     let args = ["eval", "nav", "--policy", lure_p.to_str().unwrap(), "--data", &data, "--robots", "1", "--json"];
-    let o = lure(&[&args[..], &["--nset", "eval_scales=[1.0]", "--scenario", "go-there"]].concat());
+    let o = lure(&[&args[..], &["--set", "nav.eval_scales=[1.0]", "--scenario", "go-there"]].concat());
     ok(&o);
     let one: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let one = &one["reports"][0];
@@ -171,7 +171,7 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let o = lure(&[&args[..], &["--scenario", "swim"]].concat());
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("--scenario swim") && err.contains("jump-over"), "{err}");
+    assert!(err.contains("'swim'") && err.contains("--scenario") && err.contains("jump-over"), "{err}");
 
     // A policy trained with another encoder is refused, naming the field.
     let meta_path = format!("{}.json", lure_p.display());
@@ -201,12 +201,12 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     let data = dir.path().join("s");
     let d = data.to_str().unwrap();
     ok(&lure(&["collect", "--synthetic", "--scenario", "come-here", "--episodes", "2", "--quiet", "--out", d]));
-    let small = ["--nset", "epochs=3", "--nset", "hidden=[32]", "--nset", "robots_per_episode=1"];
+    let small = ["--set", "nav.epochs=3", "--set", "nav.hidden=[32]", "--set", "nav.robots_per_episode=1"];
     let run = |out: &Path, rounds: &str, resume: bool| {
         let mut args = vec!["train", "nav", "--method", "dagger", "--data", d, "--out", out.to_str().unwrap()];
         args.extend(small);
-        let r = format!("dagger_iterations={rounds}");
-        args.extend(["--nset", &r]);
+        let r = format!("nav.dagger_iterations={rounds}");
+        args.extend(["--set", &r]);
         if resume {
             args.push("--resume");
         }
@@ -233,7 +233,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     assert_eq!(rounds(&resumed), rounds(&straight));
     // Another config, another method, or nothing to resume: clear errors.
     let mut args = vec!["train", "nav", "--method", "dagger", "--data", d, "--out", resumed.to_str().unwrap()];
-    args.extend(["--nset", "epochs=4", "--nset", "hidden=[32]", "--nset", "robots_per_episode=1", "--resume"]);
+    args.extend(["--set", "nav.epochs=4", "--set", "nav.hidden=[32]", "--set", "nav.robots_per_episode=1", "--resume"]);
     let o = lure(&args);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("another navigation config"));
     let o = lure(&["train", "nav", "--method", "lure", "--data", d, "--out", resumed.to_str().unwrap(), "--resume"]);

@@ -12,10 +12,10 @@ fn episodes_split_at_stop_with_their_timelines() {
     let path = dir.path().join("demo.mcap");
     demo::write(&path, 60, "s1").unwrap();
     let s = log::read_session(&path).unwrap();
-    let sc = scene::reconstruct(&s);
+    let sc = scene::reconstruct(&s).unwrap();
     // 60 s, an episode every 20 s closed by "stop".
     assert_eq!(sc.episodes.len(), 3);
-    assert_eq!(sc.episodes.iter().map(|e| e.scenario.as_str()).collect::<Vec<_>>(), demo::SCENARIOS);
+    assert_eq!(sc.episodes.iter().map(|e| e.scenario).collect::<Vec<_>>(), demo::SCENARIOS);
     for e in &sc.episodes {
         assert_eq!(e.commands.iter().map(|(_, c)| c.as_str()).collect::<Vec<_>>(), ["go there", "stop"]);
         assert!((e.duration_s() - 20.0).abs() < 0.05, "{}", e.duration_s());
@@ -31,7 +31,7 @@ fn replay_resets_the_robot_to_the_recorded_start() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demo.mcap");
     demo::write(&path, 45, "s1").unwrap();
-    let sc = scene::reconstruct(&log::read_session(&path).unwrap());
+    let sc = scene::reconstruct(&log::read_session(&path).unwrap()).unwrap();
     let d = defaults(&[], &[]);
     let e = &sc.episodes[1];
     let mut w = sc.replay_world(1, &d.sim, &d.robot, d.model.clone()).unwrap();

@@ -17,6 +17,19 @@ fn tiny() -> TrackerTrainConfig {
         init_std: 0.5,
         randomize: false,
         gait_prior: lure::config::GaitPrior::None,
+        // legged_gym's PPO and reward settings (this test's since it was written), not the shipped tracker's.
+        ppo: lure::config::PpoConfig {
+            learning_rate: 1e-3,
+            entropy_coef: 0.01,
+            symmetry_coef: 0.0,
+            ..Default::default()
+        },
+        rewards: lure::config::RewardScales {
+            tracking_ang_vel: 0.5,
+            feet_air_time_target_s: 0.5,
+            ..Default::default()
+        },
+        stages: Vec::new(),
         ..TrackerTrainConfig::default()
     }
 }

@@ -8,9 +8,10 @@
 //! - zigzag: within 0.2 m of every midpoint between consecutive tires (taken in the order the reference
 //!   visits them), the base never over a tire and no foot on one;
 //! - stop (ours: the paper scores six scenarios and has no criterion for stop, which closes the others'
-//!   episodes; it is left out of the paper's average, `super::nav::averages`): the final position within
+//!   episodes; it is left out of the paper's average, `crate::eval::nav`): the final position within
 //!   0.5 m of the stop point (the reference's last point, where the rod was lowered).
 
+use super::Scenario;
 use crate::config::ObstacleConfig;
 use crate::geom::Vec3;
 use std::borrow::Cow;
@@ -69,7 +70,6 @@ failure_kinds! {
     EmptyTrajectory => "empty_trajectory", "the run has no trajectory";
     SceneMismatch => "scene_mismatch",
         "the scene lacks what its scenario is judged by (a box, two tires, a crossing reference)";
-    UnknownScenario => "unknown_scenario", "the scenario has no criterion";
 }
 
 impl std::fmt::Display for FailureKind {
@@ -132,9 +132,9 @@ fn crossing(traj: &[Vec3], center: [f32; 2], yaw: f32) -> Option<(f32, f32)> {
 
 /// What a scenario's run is judged against: the reference trajectory, or for stop the point where the robot was
 /// meant to halt, the rod's last goal (the handler lowers the rod where the robot is when the person says stop).
-pub fn success_reference<'a>(scenario: &str, trajectory: &'a [Vec3], last_goal: Option<Vec3>) -> Cow<'a, [Vec3]> {
+pub fn success_reference<'a>(scenario: Scenario, trajectory: &'a [Vec3], last_goal: Option<Vec3>) -> Cow<'a, [Vec3]> {
     match (scenario, last_goal) {
-        ("stop", Some(g)) => Cow::Owned(vec![g]),
+        (Scenario::Stop, Some(g)) => Cow::Owned(vec![g]),
         _ => Cow::Borrowed(trajectory),
     }
 }
@@ -142,7 +142,7 @@ pub fn success_reference<'a>(scenario: &str, trajectory: &'a [Vec3], last_goal: 
 /// Judges `traj` in `scenario` against `reference`. `obstacles` carry their distractor flag;
 /// `stepped_on_obstacle`: a foot of the robot touched one during the run.
 pub fn success(
-    scenario: &str,
+    scenario: Scenario,
     obstacles: &[(ObstacleConfig, bool)],
     reference: &[Vec3],
     traj: &[Vec3],
@@ -160,15 +160,15 @@ pub fn success(
         return fail("empty trajectory", EmptyTrajectory);
     };
     match scenario {
-        "go-there" | "come-here" | "follow-me" => {
+        Scenario::GoThere | Scenario::ComeHere | Scenario::FollowMe => {
             let d = xy(*last).distance(xy(*ref_last));
             out(d <= 1.0, format!("final position {d:.2} m from the reference (<= 1 m)"), &[(EndBeyond1m, true)])
         }
-        "stop" => {
+        Scenario::Stop => {
             let d = xy(*last).distance(xy(*ref_last));
             out(d <= 0.5, format!("moved {d:.2} m past the stop point (<= 0.5 m)"), &[(MovedPastStop, true)])
         }
-        "come-around" => {
+        Scenario::ComeAround => {
             let Some((c, size, yaw)) = the_box(obstacles) else { return fail("no box in the scene", SceneMismatch) };
             let Some((ref_y, _)) = crossing(reference, c, yaw) else {
                 return fail("the reference never passes the box", SceneMismatch);
@@ -183,7 +183,7 @@ pub fn success(
                 &[(OverTheBox, !beside), (WrongSide, beside && !same_side)],
             )
         }
-        "jump-over" => {
+        Scenario::JumpOver => {
             let Some((c, _, yaw)) = the_box(obstacles) else { return fail("no box in the scene", SceneMismatch) };
             // Forward: the direction the reference crosses the box in.
             let dir = crossing(reference, c, yaw).map_or(1.0, |(_, d)| d);
@@ -206,7 +206,7 @@ pub fn success(
                 ],
             )
         }
-        "zigzag" => {
+        Scenario::Zigzag => {
             let tires: Vec<(f32, f32, f32)> = obstacles
                 .iter()
                 .filter_map(|(o, distractor)| match o {
@@ -248,7 +248,6 @@ pub fn success(
                 &[(MissedMidpoint, missed), (BaseOverTire, over_tire), (SteppedOnTire, stepped_on_obstacle)],
             )
         }
-        other => out(false, format!("unknown scenario `{other}`"), &[(UnknownScenario, true)]),
     }
 }
 
@@ -275,32 +274,30 @@ mod tests {
         for (i, k) in FailureKind::ALL.iter().enumerate() {
             assert_eq!(*k as usize, i, "{k}");
         }
-        assert_eq!(FailureKind::ALL.len(), FailureKind::UnknownScenario as usize + 1);
+        assert_eq!(FailureKind::ALL.len(), FailureKind::SceneMismatch as usize + 1);
         let keys: std::collections::BTreeSet<&str> = FailureKind::ALL.iter().map(|k| k.key()).collect();
         assert_eq!(keys.len(), FailureKind::ALL.len());
         assert!(FailureKind::ALL.iter().all(|k| !k.meaning().is_empty()));
         assert_eq!(serde_json::to_string(&FailureKind::EndBeyond1m).unwrap(), "\"end_beyond_1m\"");
-        let odd = success("swim", &[], &[Vec3::ZERO], &[Vec3::ZERO], false);
-        assert_eq!(odd.kinds, [FailureKind::UnknownScenario]);
-        assert_eq!(success("stop", &[], &[Vec3::ZERO], &[], false).kinds, [FailureKind::EmptyTrajectory]);
+        assert_eq!(success(Scenario::Stop, &[], &[Vec3::ZERO], &[], false).kinds, [FailureKind::EmptyTrajectory]);
     }
 
     #[test]
     fn final_position_within_one_metre() {
         let reference = line([0.0, 0.0], [3.0, 0.0], 10);
-        assert!(success("go-there", &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10), false).success);
-        let short = success("go-there", &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false);
+        assert!(success(Scenario::GoThere, &[], &reference, &line([0.0, 0.0], [3.5, 0.5], 10), false).success);
+        let short = success(Scenario::GoThere, &[], &reference, &line([0.0, 0.0], [1.5, 0.0], 10), false);
         assert!(!short.success);
         assert_eq!(short.kinds, [FailureKind::EndBeyond1m]);
-        assert!(success("go-there", &[], &reference, &reference, false).kinds.is_empty());
+        assert!(success(Scenario::GoThere, &[], &reference, &reference, false).kinds.is_empty());
     }
 
     #[test]
     fn stop_halts_within_half_a_metre() {
         let stop_point = vec![Vec3::new(2.0, 0.0, 0.3)];
-        assert!(success("stop", &[], &stop_point, &line([0.0, 0.0], [2.4, 0.0], 10), false).success);
+        assert!(success(Scenario::Stop, &[], &stop_point, &line([0.0, 0.0], [2.4, 0.0], 10), false).success);
         assert_eq!(
-            success("stop", &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).kinds,
+            success(Scenario::Stop, &[], &stop_point, &line([0.0, 0.0], [2.8, 0.0], 10), false).kinds,
             [FailureKind::MovedPastStop]
         );
     }
@@ -310,24 +307,24 @@ mod tests {
         let left = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
         let right = [line([0.0, 0.0], [2.0, -0.9], 10), line([2.0, -0.9], [4.0, 0.0], 10)].concat();
         let over = line([0.0, 0.0], [4.0, 0.0], 20);
-        assert!(success("come-around", &boxed(), &left, &left, false).success);
-        assert_eq!(success("come-around", &boxed(), &left, &right, false).kinds, [FailureKind::WrongSide]);
-        assert_eq!(success("come-around", &boxed(), &left, &over, false).kinds, [FailureKind::OverTheBox]);
+        assert!(success(Scenario::ComeAround, &boxed(), &left, &left, false).success);
+        assert_eq!(success(Scenario::ComeAround, &boxed(), &left, &right, false).kinds, [FailureKind::WrongSide]);
+        assert_eq!(success(Scenario::ComeAround, &boxed(), &left, &over, false).kinds, [FailureKind::OverTheBox]);
         let short = line([0.0, 0.0], [1.5, 0.0], 10);
-        assert_eq!(success("come-around", &boxed(), &left, &short, false).kinds, [FailureKind::NeverPassedBox]);
-        assert_eq!(success("come-around", &[], &left, &left, false).kinds, [FailureKind::SceneMismatch]);
+        assert_eq!(success(Scenario::ComeAround, &boxed(), &left, &short, false).kinds, [FailureKind::NeverPassedBox]);
+        assert_eq!(success(Scenario::ComeAround, &[], &left, &left, false).kinds, [FailureKind::SceneMismatch]);
     }
 
     #[test]
     fn jump_over_passes_three_points() {
         let over = line([0.0, 0.1], [4.0, 0.1], 40);
         let around = [line([0.0, 0.0], [2.0, 0.9], 10), line([2.0, 0.9], [4.0, 0.0], 10)].concat();
-        assert!(success("jump-over", &boxed(), &over, &over, false).success);
+        assert!(success(Scenario::JumpOver, &boxed(), &over, &over, false).success);
         // Around the box (0.7-0.9 m beside it): far from all three.
         let kinds = [FailureKind::MissedPointBefore, FailureKind::MissedPointOn, FailureKind::MissedPointAfter];
-        assert_eq!(success("jump-over", &boxed(), &over, &around, false).kinds, kinds);
+        assert_eq!(success(Scenario::JumpOver, &boxed(), &over, &around, false).kinds, kinds);
         // Stopping in front of the box misses the far points.
-        let short = success("jump-over", &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false);
+        let short = success(Scenario::JumpOver, &boxed(), &over, &line([0.0, 0.0], [1.7, 0.0], 10), false);
         assert_eq!(short.kinds, [FailureKind::MissedPointOn, FailureKind::MissedPointAfter]);
     }
 
@@ -345,17 +342,17 @@ mod tests {
             line([4.1, 0.0], [4.8, -0.6], 10),
         ]
         .concat();
-        assert!(success("zigzag", &tires, &weave, &weave, false).success);
+        assert!(success(Scenario::Zigzag, &tires, &weave, &weave, false).success);
         // Straight along the row: through the midpoints, but over the tires.
         assert_eq!(
-            success("zigzag", &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).kinds,
+            success(Scenario::Zigzag, &tires, &weave, &line([0.0, 0.0], [5.0, 0.0], 50), false).kinds,
             [FailureKind::BaseOverTire]
         );
         // Through the midpoints, but a foot on a tire.
-        assert_eq!(success("zigzag", &tires, &weave, &weave, true).kinds, [FailureKind::SteppedOnTire]);
+        assert_eq!(success(Scenario::Zigzag, &tires, &weave, &weave, true).kinds, [FailureKind::SteppedOnTire]);
         // Beside the row: misses the midpoints.
-        let beside = success("zigzag", &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), true);
+        let beside = success(Scenario::Zigzag, &tires, &weave, &line([0.0, 0.8], [5.0, 0.8], 50), true);
         assert_eq!(beside.kinds, [FailureKind::MissedMidpoint, FailureKind::SteppedOnTire]);
-        assert_eq!(success("zigzag", &tires[..1], &weave, &weave, false).kinds, [FailureKind::SceneMismatch]);
+        assert_eq!(success(Scenario::Zigzag, &tires[..1], &weave, &weave, false).kinds, [FailureKind::SceneMismatch]);
     }
 }

@@ -1,0 +1,213 @@
+//! The real-time session loop (DESIGN `live/`): on the wall clock, the mocap source polled for frames, the
+//! verbal source for commands, an optional simulated robot lured by the live rod stepped in real time, the
+//! session logged at the mapping's record rate, and a status line each second. `lure collect --mocap` runs
+//! it; `lure deploy` will run the same loop with the policy as the goal source.
+
+use crate::config::{MocapConfig, ObstacleConfig};
+use crate::geom::{Pose, Vec3};
+use crate::interaction::verbal::VerbalEvent;
+use crate::locomotion::VelocityTracker;
+use crate::locomotion::closed_loop::{ClosedLoop, Held};
+use crate::log::*;
+use crate::mocap::{MocapSource, Roles, roles};
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+/// A simulated robot lured by the live rod.
+pub type SimRobot = ClosedLoop<Box<dyn VelocityTracker>>;
+
+/// How a session runs.
+#[derive(Debug, Clone, Copy)]
+pub struct SessionOptions {
+    /// Stop after this many seconds (else when `stop` is set).
+    pub duration_s: Option<f64>,
+    /// Whether a verbal source is there to be polled.
+    pub verbal_open: bool,
+}
+
+/// What stands in for the status line.
+#[derive(Default)]
+struct Status {
+    frames_in_window: u32,
+    window_start: Option<Instant>,
+    rate_hz: f32,
+    last_command: Option<(Instant, String)>,
+    verbal_malformed: u64,
+    tracked: Vec<String>,
+    lost: Vec<String>,
+}
+
+/// Runs a live session into `writer` until `stop` is set or the duration is over; returns the log time of
+/// its end (ns since the session started). `robot`: a simulated robot lured by the rod (its state is
+/// logged), else the robot's state comes from its rigid body in the mocap scene.
+pub fn run_session(
+    mocap: &mut dyn MocapSource,
+    cfg: &MocapConfig,
+    verbal: &Receiver<VerbalEvent>,
+    writer: &mut LogWriter,
+    mut robot: Option<SimRobot>,
+    stop: &AtomicBool,
+    opt: SessionOptions,
+) -> anyhow::Result<u64> {
+    let start = Instant::now();
+    let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
+    let record_period = Duration::from_secs_f32(1.0 / cfg.record_hz);
+    let mut next_record = start;
+    let mut next_status = start + Duration::from_secs(1);
+    let mut next_sim = start;
+    let mut latest: Option<Roles> = None;
+    let mut last_frame_at = Instant::now();
+    let mut stream_stopped = false;
+    let mut last_robot: Option<(u64, Pose)> = None;
+    let mut logged_obstacles: Option<ObstaclesMsg> = None;
+    let mut status = Status::default();
+    let tty = std::io::stderr().is_terminal();
+    let mut verbal_open = opt.verbal_open;
+    let deadline = opt.duration_s.map(|d| start + Duration::from_secs_f64(d.max(0.0)));
+    while !stop.load(Ordering::Relaxed) && deadline.is_none_or(|d| Instant::now() < d) {
+        if let Some(frame) = mocap.next_frame(Duration::from_millis(5))? {
+            let now = Instant::now();
+            if stream_stopped {
+                eprintln!("\nmocap stream resumed after {:.2} s", (now - last_frame_at).as_secs_f32());
+                stream_stopped = false;
+            }
+            last_frame_at = now;
+            let ws = *status.window_start.get_or_insert(now);
+            status.frames_in_window += 1;
+            if now - ws >= Duration::from_secs(1) {
+                status.rate_hz = status.frames_in_window as f32 / (now - ws).as_secs_f32();
+                status.frames_in_window = 0;
+                status.window_start = Some(now);
+            }
+            let r = roles(&frame, cfg);
+            status.tracked = r.tracked.clone();
+            status.lost = r.lost.clone();
+            latest = Some(r);
+        } else if !stream_stopped && last_frame_at.elapsed().as_secs_f32() > cfg.stream_timeout_s {
+            stream_stopped = true;
+            status.rate_hz = 0.0;
+            eprintln!("\nwarning: mocap stream stopped (no frame for {:.1} s)", cfg.stream_timeout_s);
+        }
+        while verbal_open {
+            match verbal.try_recv() {
+                Ok(VerbalEvent::Line(at, text)) => {
+                    let t_ns = since(at);
+                    let v = VerbalMsg {
+                        text: text.clone(),
+                        start_ns: t_ns,
+                        end_ns: t_ns,
+                        source: VerbalSource::Typed,
+                        confidence: 1.0,
+                    };
+                    writer.verbal(t_ns, &v)?;
+                    status.last_command = Some((at, text));
+                }
+                Ok(VerbalEvent::Malformed) => status.verbal_malformed += 1,
+                Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                    eprintln!("\nverbal input ended; recording goes on (Ctrl-C to finish)");
+                    verbal_open = false;
+                }
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+            }
+        }
+        let now = Instant::now();
+        if let Some(loop_) = robot.as_mut() {
+            let goal =
+                latest.as_ref().and_then(|r| r.rod.as_ref()).filter(|r| r.tracked).map(|r| Vec3::from_array(r.goal_m));
+            let mut rod = Held(goal);
+            // Real time: one navigation period per 0.1 s of wall clock.
+            while next_sim <= now {
+                loop_.nav_step(&mut rod)?;
+                next_sim += Duration::from_millis(100);
+            }
+        }
+        if now >= next_record {
+            next_record += record_period;
+            if next_record < now {
+                next_record = now + record_period;
+            }
+            let t_ns = since(now);
+            if let Some(r) = &latest {
+                if let Some(h) = &r.human {
+                    writer.human(t_ns, h)?;
+                }
+                if let Some(rod) = &r.rod {
+                    writer.rod(t_ns, rod)?;
+                }
+                let msg = ObstaclesMsg { obstacles: r.obstacles.clone() };
+                if !msg.obstacles.is_empty()
+                    && logged_obstacles.as_ref().is_none_or(|o| moved(o, &msg, cfg.obstacle_move_m))
+                {
+                    writer.obstacles(t_ns, &msg)?;
+                    logged_obstacles = Some(msg);
+                }
+            }
+            match robot.as_ref() {
+                Some(l) => writer.robot_state(t_ns, &RobotStateMsg::from(&l.world.state(0)))?,
+                None => {
+                    if let Some((pose, true)) = latest.as_ref().and_then(|r| r.robot) {
+                        let (lin, ang) = match last_robot {
+                            Some((t0, p0)) if t_ns > t0 => {
+                                let dt = (t_ns - t0) as f32 * 1e-9;
+                                let dq = pose.rotation * p0.rotation.inverse();
+                                let (axis, angle) = dq.to_axis_angle();
+                                ((pose.translation - p0.translation) / dt, axis * (crate::geom::wrap_angle(angle) / dt))
+                            }
+                            _ => (Vec3::ZERO, Vec3::ZERO),
+                        };
+                        last_robot = Some((t_ns, pose));
+                        let msg = RobotStateMsg {
+                            position_m: pose.translation.to_array(),
+                            orientation_xyzw: pose.rotation.to_array(),
+                            linear_velocity_mps: lin.to_array(),
+                            angular_velocity_radps: ang.to_array(),
+                            joint_positions_rad: Vec::new(),
+                            joint_velocities_radps: Vec::new(),
+                        };
+                        writer.robot_state(t_ns, &msg)?;
+                    }
+                }
+            }
+        }
+        if now >= next_status {
+            next_status += Duration::from_secs(1);
+            let s = mocap.stats();
+            let last = status
+                .last_command
+                .as_ref()
+                .map_or("-".to_string(), |(at, t)| format!("\"{t}\" ({:.1} s ago)", at.elapsed().as_secs_f32()));
+            let line = format!(
+                "{:6.1} s | mocap {:5.1} Hz | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} verbal-bad {}",
+                (now - start).as_secs_f32(),
+                status.rate_hz,
+                if status.tracked.is_empty() { "-".into() } else { status.tracked.join(",") },
+                if status.lost.is_empty() { "-".into() } else { status.lost.join(",") },
+                last,
+                s.malformed,
+                s.stale,
+                s.missed,
+                status.verbal_malformed,
+            );
+            if tty { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
+        }
+    }
+    Ok(since(Instant::now()))
+}
+
+/// Whether any obstacle moved more than `tol_m` (or turned 5 deg), or the set changed.
+fn moved(old: &ObstaclesMsg, new: &ObstaclesMsg, tol_m: f32) -> bool {
+    use ObstacleConfig as O;
+    let pose = |o: &O| match o {
+        O::Box { position_m, yaw_rad, .. } => (*position_m, *yaw_rad),
+        O::Cylinder { position_m, .. } | O::Tire { position_m, .. } => (*position_m, 0.0),
+    };
+    old.obstacles.len() != new.obstacles.len()
+        || old.obstacles.iter().zip(&new.obstacles).any(|(a, b)| {
+            let ((pa, ya), (pb, yb)) = (pose(&a.shape), pose(&b.shape));
+            a.id != b.id
+                || (pa[0] - pb[0]).hypot(pa[1] - pb[1]) > tol_m
+                || crate::geom::wrap_angle(ya - yb).abs() > 5f32.to_radians()
+        })
+}
