@@ -42,7 +42,7 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 16)]
     pub robots: usize,
     /// Simulated seconds per robot.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = super::sim::parse_sim_seconds)]
     pub seconds: f32,
     /// Worker threads [default: all cores].
     #[arg(long)]
@@ -74,7 +74,10 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
 }
 
 fn log(a: LogArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(a.minutes > 0.0 && a.minutes.is_finite(), "--minutes must be a positive number");
+    anyhow::ensure!(
+        a.minutes > 0.0 && a.minutes <= 10_080.0,
+        "--minutes: expected a number of minutes in (0, 10080] (a week)"
+    );
     let seconds = (a.minutes * 60.0).round().max(1.0) as u64;
     let keep = a.out.is_some();
     let path =
@@ -100,9 +103,9 @@ fn log(a: LogArgs) -> anyhow::Result<ExitCode> {
         "human_hz": crate::log::demo::HUMAN_HZ, "state_hz": crate::log::demo::STATE_HZ,
     });
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!(
+        outln!(
             "{} s session, {} messages, {:.1} MB: written in {:.2} s ({:.0}x real time); read {:.3} s + reconstructed {:.3} s ({} episodes)",
             seconds,
             messages,
@@ -168,9 +171,9 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
         out["fallen_robots"] = json!(fell);
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!(
+        outln!(
             "{} robots x {} s on {} threads ({:?}, {:?} joints, {} solver iterations): {:.0} robot-steps/s, {:.1}x real time, wall {:.2} s",
             a.robots,
             a.seconds,
@@ -183,7 +186,7 @@ fn sim(a: SimArgs) -> anyhow::Result<ExitCode> {
             wall_s
         );
         if a.check {
-            println!(
+            outln!(
                 "max joint separation {:.3} mm, mean base height {:.3} m, fallen {}",
                 out["max_joint_separation_m"].as_f64().unwrap_or(0.0) * 1e3,
                 out["mean_base_height_m"].as_f64().unwrap_or(0.0),

@@ -41,13 +41,13 @@ pub fn run(a: TextArgs) -> anyhow::Result<ExitCode> {
         }));
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("| encoder | dim | load s | texts/s | nearest command | nearest paraphrase |");
-    println!("|---|---|---|---|---|---|");
+    outln!("| encoder | dim | load s | texts/s | nearest command | nearest paraphrase |");
+    outln!("|---|---|---|---|---|---|");
     for r in &rows {
-        println!(
+        outln!(
             "| {} | {} | {:.2} | {:.0} | {:.3} | {:.3} |",
             r["identity"].as_str().unwrap_or_default(),
             r["dim"],

@@ -91,8 +91,12 @@ pub struct Args {
     #[arg(long)]
     pub out: PathBuf,
     /// Live: stop after this many seconds (else at Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::config::parse_seconds)]
     pub duration: Option<f64>,
+    /// Live: a set-up the first frames contradict (the person's pelvis not about 1 m above the floor, the
+    /// rod or robot far above it: the wrong `mocap.up_axis`, or centimetres) is an error, not a warning.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
@@ -222,7 +226,7 @@ fn live(a: Args, url: &str, scenario: Scenario) -> anyhow::Result<ExitCode> {
         source.info.natnet_version,
         loaded.source.describe()
     );
-    let verbal = verbal::start(&a.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
+    let verbal = verbal::start(&a.verbal, &cfg.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
     let info = SessionInfo::new(
         SessionSource::Live,
         &a.subject,
@@ -247,7 +251,8 @@ fn live(a: Args, url: &str, scenario: Scenario) -> anyhow::Result<ExitCode> {
         }
         RobotSource::Mocap => None,
     };
-    let session = SessionOptions { duration_s: a.duration, verbal_open: !matches!(a.verbal, VerbalSpec::None) };
+    let session =
+        SessionOptions { duration_s: a.duration, verbal_open: !matches!(a.verbal, VerbalSpec::None), strict: a.strict };
     let end_ns = live::run_session(&mut source, &cfg, &verbal.rx, &mut writer, sim, &stop, session)?;
     writer.marker(
         end_ns,
@@ -256,13 +261,17 @@ fn live(a: Args, url: &str, scenario: Scenario) -> anyhow::Result<ExitCode> {
     let messages = writer.finish()?;
     let s = source.stats();
     eprintln!(
-        "\nwrote {} ({messages} messages, {:.1} s; {} frames, {} malformed, {} stale, {} missed)",
+        "\nwrote {} ({messages} messages, {:.1} s; {} frames, {} malformed, {} stale, {} missed, {} unconfirmed, \
+         {} resyncs, {} from other senders)",
         a.out.display(),
         end_ns as f64 * 1e-9,
         s.frames,
         s.malformed,
         s.stale,
-        s.missed
+        s.missed,
+        s.unconfirmed,
+        s.resyncs,
+        s.foreign
     );
     Ok(ExitCode::SUCCESS)
 }

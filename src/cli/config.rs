@@ -38,7 +38,7 @@ pub fn run(c: ConfigCmd) -> anyhow::Result<ExitCode> {
             None => a.sets.clone(),
         };
         let (source, text) = config::show(&name, a.config.as_deref(), &sets)?;
-        println!("# {name}: {source}\n{text}");
+        outln!("# {name}: {source}\n{text}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -104,7 +104,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         t0.elapsed().as_secs_f64()
     );
     if let Ok(md) = std::fs::read_to_string(format!("{out}/report/report.md")) {
-        println!("{md}");
+        outln!("{md}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -89,16 +89,22 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     if a.json {
         let mut v = serde_json::to_value(&report)?;
         v["wall_s"] = serde_json::json!(wall_s);
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("tracker {} , {} robots per test, {:.1} s", report.tracker, report.robots, wall_s);
-    println!(
+    outln!("tracker {} , {} robots per test, {:.1} s", report.tracker, report.robots, wall_s);
+    outln!(
         "{:>8} {:>9} {:>12} {:>12} {:>14} {:>14} {:>6}",
-        "v m/s", "w rad/s", "|dv| m/s", "|dw| rad/s", "|mean dv| m/s", "|mean dw| r/s", "falls"
+        "v m/s",
+        "w rad/s",
+        "|dv| m/s",
+        "|dw| rad/s",
+        "|mean dv| m/s",
+        "|mean dw| r/s",
+        "falls"
     );
     for c in &report.grid {
-        println!(
+        outln!(
             "{:>8.2} {:>9.2} {:>12.3} {:>12.3} {:>14.3} {:>14.3} {:>5.0}%",
             c.speed_mps,
             c.yaw_rate_radps,
@@ -109,7 +115,7 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
             c.fall_rate * 100.0
         );
     }
-    println!(
+    outln!(
         "mean velocity error {:.3} m/s, yaw-rate error {:.3} rad/s (of the mean velocity: {:.3} m/s, {:.3} rad/s), falls {:.1}%",
         report.lin_vel_error_mps,
         report.yaw_rate_error_radps,
@@ -117,10 +123,10 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         report.yaw_rate_bias_radps,
         report.fall_rate * 100.0
     );
-    println!("standing drift {:.3} m", report.stand_drift_m);
+    outln!("standing drift {:.3} m", report.stand_drift_m);
     let pc = |x: f32| x * 100.0;
     for (h, o) in &report.box_outcomes {
-        println!(
+        outln!(
             "box {h} m cleared by {:.0}% (at {BOX_APPROACH_MPS} m/s; fell {:.0}%: backwards {:.0}%, forwards {:.0}%, \
              sideways {:.0}%, down {:.0}%; stopped short {:.0}%, on it {:.0}%; {:.2} m off line at its centre; \
              past it in {:.1} s, tilted up to {:.0} deg on the way)",
@@ -138,10 +144,10 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
         );
     }
     for (v, r) in &report.box_clear_rate_by_speed {
-        println!("box {BOX_SPEED_HEIGHT_M:.2} m at {v} m/s cleared by {:.0}%", r * 100.0);
+        outln!("box {BOX_SPEED_HEIGHT_M:.2} m at {v} m/s cleared by {:.0}%", r * 100.0);
     }
     let t = &report.tire_outcome;
-    println!(
+    outln!(
         "tire gap passed by {:.0}% (a foot on a tire {:.0}%, fell {:.0}%, stopped short {:.0}%, between {:.0}%)",
         pc(t.passed),
         pc(t.failed),

@@ -130,7 +130,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     }
     let json = serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?;
     if a.json {
-        println!("{json}");
+        outln!("{json}");
     }
     if let Some(dir) = &a.report {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -78,15 +78,15 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "scenarios": scenarios,
             "failed": failures.iter().map(|(p, e)| json!({"path": p, "error": e})).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         for (s, n) in &sessions {
-            print_session(s, *n);
+            print_session(s, *n)?;
         }
         if !scenarios.is_empty() {
-            println!("\n{:<14} {:>10} {:>9}", "scenario", "time (s)", "episodes");
+            outln!("\n{:<14} {:>10} {:>9}", "scenario", "time (s)", "episodes");
             for (name, t) in &scenarios {
-                println!("{:<14} {:>10.1} {:>9}", name, t.time_s, t.episodes);
+                outln!("{:<14} {:>10.1} {:>9}", name, t.time_s, t.episodes);
             }
         }
         for (p, e) in &failures {
@@ -109,10 +109,12 @@ fn session_json(s: &Session, episodes: usize) -> serde_json::Value {
     })
 }
 
-fn print_session(s: &Session, episodes: usize) {
+fn print_session(s: &Session, episodes: usize) -> std::io::Result<()> {
     let (a, b) = s.span_ns();
-    println!(
-        "{}: subject {}, {:?}, {:.1} s, {} episodes, schema v{}",
+    // Episodes are split at verbal commands: a session in which nobody spoke has none.
+    let why = if episodes == 0 && s.verbal.is_empty() { " (no verbal commands)" } else { "" };
+    outln!(
+        "{}: subject {}, {:?}, {:.1} s, {} episodes{why}, schema v{}",
         s.path.display(),
         s.info.subject,
         s.info.source,
@@ -120,15 +122,22 @@ fn print_session(s: &Session, episodes: usize) {
         episodes,
         s.info.schema_version
     );
-    println!(
+    outln!(
         "  {:<20} {:>8} {:>9} {:>10} {:>5} {:>5} {:>5} {:>5}",
-        "topic", "count", "rate Hz", "max gap s", "gaps", "dup", "ooo", "bad"
+        "topic",
+        "count",
+        "rate Hz",
+        "max gap s",
+        "gaps",
+        "dup",
+        "ooo",
+        "bad"
     );
     for (topic, t) in &s.report.topics {
         if t.count == 0 && t.decode_errors == 0 {
             continue;
         }
-        println!(
+        outln!(
             "  {:<20} {:>8} {:>9.1} {:>10.3} {:>5} {:>5} {:>5} {:>5}",
             topic,
             t.count,
@@ -141,6 +150,7 @@ fn print_session(s: &Session, episodes: usize) {
         );
     }
     for w in &s.report.warnings {
-        println!("  warning: {w}");
+        outln!("  warning: {w}");
     }
+    Ok(())
 }

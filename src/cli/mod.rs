@@ -1,6 +1,15 @@
 //! The command line: one file per subcommand, each an `Args` struct (its doc comments are `--help`)
 //! and a `run()`.
 
+/// `println!` that returns a closed pipe as an error (`lure inspect DIR | head`), which `main` ends quietly
+/// with success, as ripgrep does, instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout(), $($arg)*)?
+    }};
+}
+
 mod bench;
 mod bench_text;
 mod collect;

@@ -21,7 +21,7 @@ pub struct Args {
     #[command(flatten)]
     pub setup: SetupArgs,
     /// Simulated time in s.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = parse_sim_seconds)]
     pub seconds: f32,
     /// Print the summary as JSON.
     #[arg(long)]
@@ -37,6 +37,15 @@ pub struct Args {
     /// rad/s (`0.8` or `0.8,0.3`); `stand` stands still.
     #[arg(long, value_name = "V[,W]|stand", default_value = "0.5", requires = "tracker")]
     pub command: CommandArg,
+}
+
+/// Simulated seconds: a finite number in (0, a day].
+pub fn parse_sim_seconds(s: &str) -> Result<f32, String> {
+    let v = crate::config::parse_seconds(s)?;
+    if v > 86_400.0 {
+        return Err(format!("expected simulated seconds in (0, 86400], got {s}"));
+    }
+    Ok(v as f32)
 }
 
 /// A velocity command spelled on the command line.
@@ -175,9 +184,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             "joints": m.joints.len(), "scene": setup.scene.name, "seconds": args.seconds, "dt_s": setup.sim_cfg.dt_s,
             "joint_model": setup.sim_cfg.joint_model, "driver": driver, "wall_s": wall_s, "steps": steps, "stats": s,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!(
+        outln!(
             "robot      {} ({} bodies, {} joints, {:.2} kg) from {}",
             m.name,
             m.bodies.len(),
@@ -185,30 +194,47 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             m.total_mass_kg(),
             setup.robot_cfg.urdf.display()
         );
-        println!(
+        outln!(
             "scene      {}, {:.1} s at dt {} s ({} steps, {:?} joints)",
-            setup.scene.name, args.seconds, setup.sim_cfg.dt_s, steps, setup.sim_cfg.joint_model
+            setup.scene.name,
+            args.seconds,
+            setup.sim_cfg.dt_s,
+            steps,
+            setup.sim_cfg.joint_model
         );
-        println!("driven by  {driver}");
-        println!(
+        outln!("driven by  {driver}");
+        outln!(
             "base z     final {:.3} m, mean {:.3} m, min {:.3} m; tilt final {:.1} deg, max {:.1} deg",
-            s.final_base_height_m, s.mean_base_height_m, s.min_base_height_m, s.final_tilt_deg, s.max_tilt_deg
+            s.final_base_height_m,
+            s.mean_base_height_m,
+            s.min_base_height_m,
+            s.final_tilt_deg,
+            s.max_tilt_deg
         );
-        println!(
+        outln!(
             "moved      {:.3} m from ({:.2}, {:.2}) to ({:.2}, {:.2})",
-            s.distance_moved_m, s.start_xy_m[0], s.start_xy_m[1], s.final_xy_m[0], s.final_xy_m[1]
+            s.distance_moved_m,
+            s.start_xy_m[0],
+            s.start_xy_m[1],
+            s.final_xy_m[0],
+            s.final_xy_m[1]
         );
         let fc = s.foot_contact_share.map(|c| format!("{:.0}%", c * 100.0));
-        println!(
+        outln!(
             "contacts   feet FL {} FR {} RL {} RR {}; body-terrain contact in {} of {} samples",
-            fc[0], fc[1], fc[2], fc[3], s.body_contact_samples, s.samples
+            fc[0],
+            fc[1],
+            fc[2],
+            fc[3],
+            s.body_contact_samples,
+            s.samples
         );
-        println!(
+        outln!(
             "joints     max beyond limits {:.4} rad; max joint separation {:.2} mm",
             s.max_limit_excess_rad,
             s.max_joint_separation_m * 1e3
         );
-        println!(
+        outln!(
             "wall       {:.3} s ({:.0} steps/s, {:.0}x real time)",
             wall_s,
             steps as f64 / wall_s,

@@ -115,6 +115,13 @@ pub struct MocapConfig {
     pub keepalive_s: f32,
     /// An obstacle is logged again when it moves more than this, m (or turns more than 5 deg). Default 0.02.
     pub obstacle_move_m: f32,
+    /// With no fresh frame for this long, the person, rod and robot are logged as not tracked, s. Default 0.1.
+    pub stale_after_s: f32,
+    /// The local IPv4 address lure's NatNet sockets bind to and join multicast on; "" (default): loopback for
+    /// a server on loopback, else every interface.
+    pub interface: String,
+    /// Verbal commands over UDP.
+    pub verbal: VerbalLimits,
     pub human: HumanMapping,
     /// The teaching rod; `offset_m` is the tip. Default body "rod", tip 0.
     pub rod: BodyMapping,
@@ -122,6 +129,24 @@ pub struct MocapConfig {
     pub robot: BodyMapping,
     /// The obstacles, each a rigid body with its measured shape.
     pub obstacles: Vec<ObstacleMapping>,
+}
+
+/// What verbal input accepts (`--verbal udp://...` and typed lines).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VerbalLimits {
+    /// A command longer than this many characters is refused. Default 200.
+    pub max_chars: usize,
+    /// Commands beyond this many per second are refused (counted). Default 5.
+    pub max_per_s: f32,
+    /// Senders UDP commands are taken from (IP addresses). Default ["127.0.0.1", "::1"] (this machine).
+    pub allow: Vec<String>,
+}
+
+impl Default for VerbalLimits {
+    fn default() -> Self {
+        Self { max_chars: 200, max_per_s: 5.0, allow: vec!["127.0.0.1".into(), "::1".into()] }
+    }
 }
 
 impl Default for MocapConfig {
@@ -134,6 +159,9 @@ impl Default for MocapConfig {
             connect_timeout_s: 3.0,
             keepalive_s: 1.0,
             obstacle_move_m: 0.02,
+            stale_after_s: 0.1,
+            interface: String::new(),
+            verbal: VerbalLimits::default(),
             human: HumanMapping::default(),
             rod: BodyMapping { rigid_body: "rod".into(), offset_m: [0.0; 3] },
             robot: BodyMapping { rigid_body: "robot".into(), offset_m: [0.0; 3] },
@@ -148,14 +176,28 @@ impl ConfigFile for MocapConfig {
     const EMBEDDED: &'static str = include_str!("../../configs/mocap.toml");
 
     fn validate(&self) -> Result<(), (String, String)> {
+        use super::in_range;
+        in_range("record_hz", f64::from(self.record_hz), 0.1, 1000.0, "Hz")?;
         for (k, v) in [
-            ("record_hz", self.record_hz),
             ("stream_timeout_s", self.stream_timeout_s),
             ("connect_timeout_s", self.connect_timeout_s),
             ("keepalive_s", self.keepalive_s),
         ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err((k.into(), format!("expected a positive number, got {v}")));
+            in_range(k, f64::from(v), 0.01, 3600.0, "seconds")?;
+        }
+        in_range("stale_after_s", f64::from(self.stale_after_s), 0.001, 60.0, "seconds")?;
+        in_range("obstacle_move_m", f64::from(self.obstacle_move_m), 0.0, 10.0, "m")?;
+        if !self.interface.is_empty() && self.interface.parse::<std::net::Ipv4Addr>().is_err() {
+            return Err((
+                "interface".into(),
+                format!("expected an IPv4 address of this machine, got {:?}", self.interface),
+            ));
+        }
+        in_range("verbal.max_chars", self.verbal.max_chars as f64, 1.0, 10_000.0, "characters")?;
+        in_range("verbal.max_per_s", f64::from(self.verbal.max_per_s), 0.01, 1000.0, "commands per second")?;
+        for (i, a) in self.verbal.allow.iter().enumerate() {
+            if a.parse::<std::net::IpAddr>().is_err() {
+                return Err((format!("verbal.allow[{i}]"), format!("expected an IP address, got {a:?}")));
             }
         }
         for (i, o) in self.obstacles.iter().enumerate() {

@@ -17,7 +17,9 @@ mod sim;
 mod synthetic;
 mod tracker;
 
-pub use mocap::{BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis};
+pub use mocap::{
+    BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis, VerbalLimits,
+};
 pub use nav::NavConfig;
 pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
@@ -190,6 +192,38 @@ pub(crate) fn resolve(base_dir: &Path, p: &Path) -> PathBuf {
     if p.is_absolute() { p.to_path_buf() } else { base_dir.join(p) }
 }
 
+/// Checks a number a user or a config gives against the range that fits it: finite, within `[min, max]`
+/// (`unit` names what it is). Every duration, rate, gain, mass and height goes through it, so nothing
+/// infinite, negative or too large for a `Duration` or the physics reaches the code; the error is the
+/// `(key, message)` a config's `validate` returns.
+pub fn in_range(key: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<(), (String, String)> {
+    if v.is_finite() && v >= min && v <= max {
+        Ok(())
+    } else {
+        Err((key.to_string(), format!("expected {unit} in [{min}, {max}], got {v}")))
+    }
+}
+
+/// A number of seconds checked by [`in_range`], as a `Duration`.
+pub fn seconds(key: &str, v: f64, min_s: f64, max_s: f64) -> Result<std::time::Duration, (String, String)> {
+    in_range(key, v, min_s, max_s, "seconds")?;
+    Ok(std::time::Duration::from_secs_f64(v))
+}
+
+/// The longest a session or run may be asked to last: a week.
+pub const MAX_SESSION_S: f64 = 7.0 * 24.0 * 3600.0;
+
+/// A command-line duration in seconds: `--duration`, `--seconds` (clap's value parser): a finite number
+/// in (0, a week].
+pub fn parse_seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number of seconds"))?;
+    if v.is_finite() && v > 0.0 && v <= MAX_SESSION_S {
+        Ok(v)
+    } else {
+        Err(format!("expected seconds in (0, {MAX_SESSION_S}], got {s}"))
+    }
+}
+
 /// The one override flag, `--set CONFIG.KEY=VALUE`, split by config: `robot.pd.kp_nm_per_rad=30` is
 /// `pd.kp_nm_per_rad=30` for the robot config. A command reads only some configs ([`Overrides::parse`]'s
 /// `reads`); an override of any other is an error naming it, so nothing is silently ignored.
@@ -307,6 +341,21 @@ mod tests {
         // A bad key is named when the config is loaded.
         let e = load::<NavConfig>(None, &o.of("robot")[..1]).unwrap_err().to_string();
         assert!(e.contains("nav.toml") && e.contains("`pd`"), "{e}");
+    }
+
+    #[test]
+    fn ranges_refuse_what_does_not_fit() {
+        assert!(in_range("k", 1.0, 0.0, 2.0, "m").is_ok());
+        for v in [f64::NAN, f64::INFINITY, -1.0, 3.0, 1e300] {
+            let (key, msg) = in_range("k", v, 0.0, 2.0, "m").unwrap_err();
+            assert!(key == "k" && msg.contains("[0, 2]"), "{v}: {msg}");
+        }
+        assert_eq!(seconds("t", 0.5, 0.0, 10.0).unwrap(), std::time::Duration::from_millis(500));
+        assert!(seconds("t", 1e30, 0.0, 10.0).is_err());
+        for bad in ["inf", "nan", "-5", "0", "1e300", "fast"] {
+            assert!(parse_seconds(bad).is_err(), "{bad}");
+        }
+        assert_eq!(parse_seconds("2.5"), Ok(2.5));
     }
 
     #[test]

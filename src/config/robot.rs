@@ -149,17 +149,18 @@ impl ConfigFile for RobotConfig {
                 format!("expected 12 values, got {}", self.default_joint_pos_rad.len()),
             );
         }
-        if !(self.pd.kp_nm_per_rad >= 0.0 && self.pd.kd_nm_s_per_rad >= 0.0) {
-            return bad("pd", "gains must be non-negative".into());
+        use super::in_range;
+        in_range("pd.kp_nm_per_rad", f64::from(self.pd.kp_nm_per_rad), 0.0, 1e4, "a stiffness in N m/rad")?;
+        in_range("pd.kd_nm_s_per_rad", f64::from(self.pd.kd_nm_s_per_rad), 0.0, 1e3, "a damping in N m s/rad")?;
+        in_range("pd.armature_kg_m2", f64::from(self.pd.armature_kg_m2), 0.0, 10.0, "an inertia in kg m^2")?;
+        in_range("pd.effort_scale", f64::from(self.pd.effort_scale), 1e-3, 100.0, "a factor")?;
+        in_range("spawn.base_height_m", f64::from(self.spawn.base_height_m), 1e-3, 5.0, "a height in m")?;
+        for (i, v) in self.spawn.base_xy_m.iter().enumerate() {
+            in_range(&format!("spawn.base_xy_m[{i}]"), f64::from(*v), -1e4, 1e4, "a position in m")?;
         }
-        if !(self.pd.armature_kg_m2 >= 0.0) {
-            return bad("pd.armature_kg_m2", "expected a non-negative inertia in kg m^2".into());
-        }
-        if !(self.pd.effort_scale > 0.0) {
-            return bad("pd.effort_scale", "expected a positive number".into());
-        }
-        if !(self.spawn.base_height_m > 0.0) {
-            return bad("spawn.base_height_m", "expected a positive height in m".into());
+        in_range("spawn.base_yaw_rad", f64::from(self.spawn.base_yaw_rad), -100.0, 100.0, "an angle in rad")?;
+        for (i, v) in self.default_joint_pos_rad.iter().enumerate() {
+            in_range(&format!("default_joint_pos_rad[{i}]"), f64::from(*v), -10.0, 10.0, "an angle in rad")?;
         }
         Ok(())
     }

@@ -184,17 +184,26 @@ impl ConfigFile for SimConfig {
             }
         }
         let r = &self.randomization;
-        for (key, [lo, hi]) in [
-            ("added_mass_kg", r.added_mass_kg),
-            ("com_offset_m", r.com_offset_m),
-            ("inertia_scale", r.inertia_scale),
-            ("friction", r.friction),
-            ("motor_strength", r.motor_strength),
+        for (key, [lo, hi], min, max) in [
+            ("added_mass_kg", r.added_mass_kg, -100.0, 100.0),
+            ("com_offset_m", r.com_offset_m, -1.0, 1.0),
+            ("inertia_scale", r.inertia_scale, 0.01, 100.0),
+            ("friction", r.friction, 0.0, 100.0),
+            ("motor_strength", r.motor_strength, 0.0, 100.0),
         ] {
+            let key = format!("randomization.{key}");
+            super::in_range(&key, f64::from(lo), min, max, "a value")?;
+            super::in_range(&key, f64::from(hi), min, max, "a value")?;
             if !(lo <= hi) {
-                return Err((format!("randomization.{key}"), format!("expected [low, high], got [{lo}, {hi}]")));
+                return Err((key, format!("expected [low, high], got [{lo}, {hi}]")));
             }
         }
+        super::in_range("randomization.push_max_mps", f64::from(r.push_max_mps), 0.0, 100.0, "a speed in m/s")?;
+        super::in_range("randomization.push_interval_s", f64::from(r.push_interval_s), 1e-3, 1e6, "seconds")?;
+        super::in_range("gravity_mps2", f64::from(self.gravity_mps2), 0.0, 100.0, "an acceleration in m/s^2")?;
+        super::in_range("obstacle_threshold_m", f64::from(self.obstacle_threshold_m), 0.0, 10.0, "a height in m")?;
+        super::in_range("pattern.stand_s", f64::from(self.pattern.stand_s), 0.0, 1e6, "seconds")?;
+        super::in_range("pattern.freq_hz", f64::from(self.pattern.freq_hz), 0.0, 100.0, "Hz")?;
         Ok(())
     }
 }

@@ -1,9 +1,13 @@
 //! Verbal commands as text lines: typed at the terminal (time-stamped at Enter) or received as UDP
 //! datagrams of one or more lines, so any speech recogniser can feed them. Each source runs on its own
 //! thread and hands `(Instant, text)` to the recorder; the end of standard input ends verbal input only.
+//! What a network controls is bounded (`configs/mocap.toml [verbal]`): UDP commands only from the allowed
+//! senders, no command longer than `max_chars`, at most `max_per_s` a second, control characters removed
+//! before anything is logged or printed; every refusal is counted.
 
+use crate::config::VerbalLimits;
 use std::io::BufRead;
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::net::{IpAddr, SocketAddr, ToSocketAddrs, UdpSocket};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -44,14 +48,62 @@ pub enum VerbalEvent {
     Line(Instant, String),
     /// A datagram that was not UTF-8 text.
     Malformed,
+    /// A command refused, and why.
+    Refused(Refusal),
     /// The source ended (standard input closed).
     Ended,
 }
 
-/// Cleans a line: trims it, collapses whitespace; empty lines are dropped.
+/// Why a command was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refusal {
+    /// From a sender not in `verbal.allow`.
+    Sender,
+    /// Longer than `verbal.max_chars`.
+    TooLong,
+    /// Beyond `verbal.max_per_s`.
+    TooFast,
+}
+
+/// Cleans a line: control characters (NUL, escape sequences' ESC, ...) become spaces, whitespace collapses,
+/// the ends are trimmed; empty lines are dropped.
 pub fn clean(line: &str) -> Option<String> {
-    let s = line.split_whitespace().collect::<Vec<_>>().join(" ");
+    let no_control: String = line.chars().map(|c| if c.is_control() { ' ' } else { c }).collect();
+    let s = no_control.split_whitespace().collect::<Vec<_>>().join(" ");
     (!s.is_empty()).then_some(s)
+}
+
+/// Turns raw lines into events under the limits: length and rate.
+struct Gate {
+    max_chars: usize,
+    per_s: f64,
+    /// A token bucket: up to `capacity` commands at once, refilled at `per_s`.
+    tokens: f64,
+    capacity: f64,
+    last: Instant,
+}
+
+impl Gate {
+    fn new(limits: &VerbalLimits) -> Self {
+        let per_s = f64::from(limits.max_per_s);
+        let capacity = per_s.max(1.0);
+        Self { max_chars: limits.max_chars, per_s, tokens: capacity, capacity, last: Instant::now() }
+    }
+
+    fn admit(&mut self, at: Instant, line: &str) -> Option<VerbalEvent> {
+        let text = clean(line)?;
+        if text.chars().count() > self.max_chars {
+            return Some(VerbalEvent::Refused(Refusal::TooLong));
+        }
+        let dt = at.saturating_duration_since(self.last).as_secs_f64();
+        self.last = self.last.max(at);
+        self.tokens = (self.tokens + dt * self.per_s).min(self.capacity);
+        if self.tokens < 1.0 {
+            return Some(VerbalEvent::Refused(Refusal::TooFast));
+        }
+        self.tokens -= 1.0;
+        Some(VerbalEvent::Line(at, text))
+    }
 }
 
 /// A running verbal reader: its events, and a stop flag its thread watches (set when this is dropped).
@@ -66,11 +118,12 @@ impl Drop for VerbalInput {
     }
 }
 
-/// Starts reading `spec` on a thread. For UDP, the socket is bound before this returns. (A thread blocked on
-/// standard input ends with the process.)
-pub fn start(spec: &VerbalSpec) -> std::io::Result<VerbalInput> {
+/// Starts reading `spec` on a thread under `limits`. For UDP, the socket is bound before this returns. (A
+/// thread blocked on standard input ends with the process.)
+pub fn start(spec: &VerbalSpec, limits: &VerbalLimits) -> std::io::Result<VerbalInput> {
     let (tx, rx) = channel();
     let stop = Arc::new(AtomicBool::new(false));
+    let mut gate = Gate::new(limits);
     match spec {
         VerbalSpec::None => drop(tx),
         VerbalSpec::Stdin => {
@@ -78,8 +131,8 @@ pub fn start(spec: &VerbalSpec) -> std::io::Result<VerbalInput> {
                 let stdin = std::io::stdin();
                 for line in stdin.lock().lines() {
                     let Ok(line) = line else { break };
-                    if let Some(text) = clean(&line)
-                        && tx.send(VerbalEvent::Line(Instant::now(), text)).is_err()
+                    if let Some(e) = gate.admit(Instant::now(), &line)
+                        && tx.send(e).is_err()
                     {
                         return;
                     }
@@ -88,23 +141,29 @@ pub fn start(spec: &VerbalSpec) -> std::io::Result<VerbalInput> {
             });
         }
         VerbalSpec::Udp(addr) => {
+            let allow: Vec<IpAddr> = limits.allow.iter().filter_map(|a| a.parse().ok()).collect();
             let socket = UdpSocket::bind(addr)?;
             socket.set_read_timeout(Some(Duration::from_millis(200)))?;
             let stop = stop.clone();
-            std::thread::spawn(move || udp_loop(socket, tx, &stop));
+            std::thread::spawn(move || udp_loop(socket, &allow, gate, tx, &stop));
         }
     }
     Ok(VerbalInput { rx, stop })
 }
 
-fn udp_loop(socket: UdpSocket, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
+fn udp_loop(socket: UdpSocket, allow: &[IpAddr], mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
     let mut buf = vec![0u8; 65536];
     while !stop.load(Ordering::Relaxed) {
         match socket.recv_from(&mut buf) {
+            Ok((_, sender)) if !allow.contains(&sender.ip()) => {
+                if tx.send(VerbalEvent::Refused(Refusal::Sender)).is_err() {
+                    return;
+                }
+            }
             Ok((n, _)) => {
                 let now = Instant::now();
                 let events: Vec<VerbalEvent> = match std::str::from_utf8(&buf[..n]) {
-                    Ok(text) => text.lines().filter_map(clean).map(|t| VerbalEvent::Line(now, t)).collect(),
+                    Ok(text) => text.lines().filter_map(|l| gate.admit(now, l)).collect(),
                     Err(_) => vec![VerbalEvent::Malformed],
                 };
                 for e in events {
@@ -131,17 +190,33 @@ mod tests {
         assert!("tcp://x".parse::<VerbalSpec>().is_err());
         assert_eq!(clean("  go   there \r"), Some("go there".into()));
         assert_eq!(clean(" \t "), None);
+        // NUL and an ANSI escape sequence's ESC never reach the log or the terminal.
+        assert_eq!(clean("st\0op \x1b[31mred"), Some("st op [31mred".into()));
+    }
+
+    #[test]
+    fn long_and_fast_commands_are_refused() {
+        let limits = VerbalLimits { max_chars: 10, max_per_s: 2.0, ..VerbalLimits::default() };
+        let mut gate = Gate::new(&limits);
+        let t0 = Instant::now();
+        assert_eq!(gate.admit(t0, &"x".repeat(11)), Some(VerbalEvent::Refused(Refusal::TooLong)));
+        // Two at once, then the rate: 13 000 "stop" lines in one datagram are 2 commands.
+        let got: Vec<_> = (0..13_000).filter_map(|_| gate.admit(t0, "stop")).collect();
+        assert_eq!(got.iter().filter(|e| matches!(e, VerbalEvent::Line(..))).count(), 2);
+        assert_eq!(got.iter().filter(|e| **e == VerbalEvent::Refused(Refusal::TooFast)).count(), 12_998);
+        // Half a second later one more is due.
+        assert!(matches!(gate.admit(t0 + Duration::from_millis(500), "stop"), Some(VerbalEvent::Line(..))));
     }
 
     #[test]
     fn udp_lines_arrive_and_garbage_is_flagged() {
-        let rx = start(&"udp://127.0.0.1:0".parse().unwrap());
+        let rx = start(&"udp://127.0.0.1:0".parse().unwrap(), &VerbalLimits::default());
         // Port 0 cannot be sent to; bind our own to learn the port.
         drop(rx);
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = sock.local_addr().unwrap();
         drop(sock);
-        let rx = start(&VerbalSpec::Udp(addr)).unwrap();
+        let rx = start(&VerbalSpec::Udp(addr), &VerbalLimits::default()).unwrap();
         let out = UdpSocket::bind("127.0.0.1:0").unwrap();
         out.send_to(b"go there\njump over\n", addr).unwrap();
         out.send_to(&[0xff, 0xfe, 0x00], addr).unwrap();
@@ -155,6 +230,20 @@ mod tests {
             }
         }
         assert_eq!(got, ["go there", "jump over", "<malformed>"]);
+        // A sender not allowed is refused.
+        let limits = VerbalLimits { allow: vec!["127.0.0.2".into()], ..VerbalLimits::default() };
+        drop(rx);
+        let deadline = Instant::now() + Duration::from_secs(3);
+        let rx = loop {
+            match start(&VerbalSpec::Udp(addr), &limits) {
+                Ok(r) => break r,
+                Err(e) if Instant::now() > deadline => panic!("{e}"),
+                Err(_) => std::thread::sleep(Duration::from_millis(50)),
+            }
+        };
+        out.send_to(b"go there\n", addr).unwrap();
+        let e = rx.rx.recv_timeout(Duration::from_secs(3)).unwrap();
+        assert_eq!(e, VerbalEvent::Refused(Refusal::Sender));
     }
 
     #[test]
@@ -162,7 +251,7 @@ mod tests {
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = sock.local_addr().unwrap();
         drop(sock);
-        let input = start(&VerbalSpec::Udp(addr)).unwrap();
+        let input = start(&VerbalSpec::Udp(addr), &VerbalLimits::default()).unwrap();
         assert!(UdpSocket::bind(addr).is_err(), "the reader holds the port");
         drop(input);
         let deadline = Instant::now() + Duration::from_secs(3);

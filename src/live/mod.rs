@@ -5,11 +5,11 @@
 
 use crate::config::{MocapConfig, ObstacleConfig};
 use crate::geom::{Pose, Vec3};
-use crate::interaction::verbal::VerbalEvent;
+use crate::interaction::verbal::{Refusal, VerbalEvent};
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::closed_loop::{ClosedLoop, Held};
 use crate::log::*;
-use crate::mocap::{MocapSource, Roles, roles};
+use crate::mocap::{MocapSource, Roles, roles, setup_problems};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -21,11 +21,16 @@ pub type SimRobot = ClosedLoop<Box<dyn VelocityTracker>>;
 /// How a session runs.
 #[derive(Debug, Clone, Copy)]
 pub struct SessionOptions {
-    /// Stop after this many seconds (else when `stop` is set).
+    /// Stop after this many seconds (else when `stop` is set); checked by `config::parse_seconds`.
     pub duration_s: Option<f64>,
     /// Whether a verbal source is there to be polled.
     pub verbal_open: bool,
+    /// A set-up the first frames contradict ([`setup_problems`]) is an error, not a warning.
+    pub strict: bool,
 }
+
+/// Frames looked at before the set-up check gives its verdict (it waits for the roles to be tracked).
+const SETUP_CHECK_FRAMES: u32 = 30;
 
 /// What stands in for the status line.
 #[derive(Default)]
@@ -35,6 +40,9 @@ struct Status {
     rate_hz: f32,
     last_command: Option<(Instant, String)>,
     verbal_malformed: u64,
+    /// Verbal commands refused: from a sender not allowed, too long, too fast.
+    refused: [u64; 3],
+    stale: bool,
     tracked: Vec<String>,
     lost: Vec<String>,
 }
@@ -53,11 +61,17 @@ pub fn run_session(
 ) -> anyhow::Result<u64> {
     let start = Instant::now();
     let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
-    let record_period = Duration::from_secs_f32(1.0 / cfg.record_hz);
+    let record_period = crate::config::seconds("mocap.record_hz", 1.0 / f64::from(cfg.record_hz), 1e-3, 10.0)
+        .map_err(|(k, m)| anyhow::anyhow!("{k}: {m}"))?;
+    let stale_after = Duration::from_secs_f64(f64::from(cfg.stale_after_s));
+    let stream_timeout = Duration::from_secs_f64(f64::from(cfg.stream_timeout_s));
     let mut next_record = start;
     let mut next_status = start + Duration::from_secs(1);
     let mut next_sim = start;
     let mut latest: Option<Roles> = None;
+    // The latest frame's number, Motive timestamp and arrival.
+    let mut latest_frame: Option<(i32, f64, Instant)> = None;
+    let mut setup_checked = 0u32;
     let mut last_frame_at = Instant::now();
     let mut stream_stopped = false;
     let mut last_robot: Option<(u64, Pose)> = None;
@@ -65,15 +79,22 @@ pub fn run_session(
     let mut status = Status::default();
     let tty = std::io::stderr().is_terminal();
     let mut verbal_open = opt.verbal_open;
-    let deadline = opt.duration_s.map(|d| start + Duration::from_secs_f64(d.max(0.0)));
+    let deadline = opt.duration_s.map(|d| start + Duration::from_secs_f64(d.clamp(0.0, crate::config::MAX_SESSION_S)));
     while !stop.load(Ordering::Relaxed) && deadline.is_none_or(|d| Instant::now() < d) {
         if let Some(frame) = mocap.next_frame(Duration::from_millis(5))? {
             let now = Instant::now();
             if stream_stopped {
-                eprintln!("\nmocap stream resumed after {:.2} s", (now - last_frame_at).as_secs_f32());
+                let msg = format!("mocap stream resumed after {:.2} s", (now - last_frame_at).as_secs_f32());
+                eprintln!("\n{msg}");
+                writer.event(since(now), 2, "mocap", &msg)?;
                 stream_stopped = false;
             }
+            if status.stale {
+                writer.event(since(now), 2, "mocap", "fresh frames again: tracked as streamed")?;
+                status.stale = false;
+            }
             last_frame_at = now;
+            latest_frame = Some((frame.frame_number, frame.timestamp_s, now));
             let ws = *status.window_start.get_or_insert(now);
             status.frames_in_window += 1;
             if now - ws >= Duration::from_secs(1) {
@@ -84,11 +105,34 @@ pub fn run_session(
             let r = roles(&frame, cfg);
             status.tracked = r.tracked.clone();
             status.lost = r.lost.clone();
+            // The set-up check: on the first frame that shows a problem, or once enough frames looked right.
+            if setup_checked < SETUP_CHECK_FRAMES {
+                setup_checked += 1;
+                let problems = setup_problems(&r, cfg);
+                if !problems.is_empty() {
+                    setup_checked = SETUP_CHECK_FRAMES;
+                    let text = problems.join("; ");
+                    if opt.strict {
+                        writer.event(since(now), 4, "mocap/setup", &text)?;
+                        anyhow::bail!("mocap set-up (--strict): {text}");
+                    }
+                    eprintln!("\nwarning: mocap set-up: {text}");
+                    writer.event(since(now), 3, "mocap/setup", &text)?;
+                }
+            }
             latest = Some(r);
-        } else if !stream_stopped && last_frame_at.elapsed().as_secs_f32() > cfg.stream_timeout_s {
+        } else if !stream_stopped && last_frame_at.elapsed() > stream_timeout {
             stream_stopped = true;
             status.rate_hz = 0.0;
-            eprintln!("\nwarning: mocap stream stopped (no frame for {:.1} s)", cfg.stream_timeout_s);
+            let msg = format!("mocap stream stopped (no frame for {:.1} s)", cfg.stream_timeout_s);
+            eprintln!("\nwarning: {msg}");
+            writer.event(since(Instant::now()), 3, "mocap", &msg)?;
+        }
+        // No fresh frame for `stale_after_s`: what was last seen is not presented as tracked.
+        if latest.is_some() && !status.stale && last_frame_at.elapsed() > stale_after {
+            status.stale = true;
+            let msg = format!("no fresh mocap frame for {:.3} s: logging the roles as not tracked", cfg.stale_after_s);
+            writer.event(since(Instant::now()), 3, "mocap", &msg)?;
         }
         while verbal_open {
             match verbal.try_recv() {
@@ -105,6 +149,13 @@ pub fn run_session(
                     status.last_command = Some((at, text));
                 }
                 Ok(VerbalEvent::Malformed) => status.verbal_malformed += 1,
+                Ok(VerbalEvent::Refused(why)) => {
+                    status.refused[match why {
+                        Refusal::Sender => 0,
+                        Refusal::TooLong => 1,
+                        Refusal::TooFast => 2,
+                    }] += 1;
+                }
                 Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => {
                     eprintln!("\nverbal input ended; recording goes on (Ctrl-C to finish)");
                     verbal_open = false;
@@ -114,8 +165,12 @@ pub fn run_session(
         }
         let now = Instant::now();
         if let Some(loop_) = robot.as_mut() {
-            let goal =
-                latest.as_ref().and_then(|r| r.rod.as_ref()).filter(|r| r.tracked).map(|r| Vec3::from_array(r.goal_m));
+            // A stale rod leads nowhere: the robot stands.
+            let goal = latest
+                .as_ref()
+                .and_then(|r| r.rod.as_ref())
+                .filter(|r| r.tracked && !status.stale)
+                .map(|r| Vec3::from_array(r.goal_m));
             let mut rod = Held(goal);
             // Real time: one navigation period per 0.1 s of wall clock.
             while next_sim <= now {
@@ -129,12 +184,19 @@ pub fn run_session(
                 next_record = now + record_period;
             }
             let t_ns = since(now);
+            let fresh = !status.stale;
             if let Some(r) = &latest {
+                if let Some((frame_number, motive_timestamp_s, at)) = latest_frame.filter(|_| fresh) {
+                    writer.mocap_frame(
+                        t_ns,
+                        &MocapFrameMsg { frame_number, motive_timestamp_s, received_ns: since(at) },
+                    )?;
+                }
                 if let Some(h) = &r.human {
-                    writer.human(t_ns, h)?;
+                    writer.human(t_ns, &HumanMsg { tracked: h.tracked && fresh, ..h.clone() })?;
                 }
                 if let Some(rod) = &r.rod {
-                    writer.rod(t_ns, rod)?;
+                    writer.rod(t_ns, &RodMsg { tracked: rod.tracked && fresh, ..rod.clone() })?;
                 }
                 let msg = ObstaclesMsg { obstacles: r.obstacles.clone() };
                 if !msg.obstacles.is_empty()
@@ -146,6 +208,8 @@ pub fn run_session(
             }
             match robot.as_ref() {
                 Some(l) => writer.robot_state(t_ns, &RobotStateMsg::from(&l.world.state(0)))?,
+                // A stale pose is not logged as the robot's state: the gap shows in `lure inspect`.
+                None if !fresh => {}
                 None => {
                     if let Some((pose, true)) = latest.as_ref().and_then(|r| r.robot) {
                         let (lin, ang) = match last_robot {
@@ -178,17 +242,26 @@ pub fn run_session(
                 .last_command
                 .as_ref()
                 .map_or("-".to_string(), |(at, t)| format!("\"{t}\" ({:.1} s ago)", at.elapsed().as_secs_f32()));
+            let [refused_sender, refused_long, refused_fast] = status.refused;
             let line = format!(
-                "{:6.1} s | mocap {:5.1} Hz | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} verbal-bad {}",
+                "{:6.1} s | mocap {:5.1} Hz{} | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} \
+                 unconfirmed {} resyncs {} foreign {} | verbal bad {} refused {}/{}/{} (sender/long/fast)",
                 (now - start).as_secs_f32(),
                 status.rate_hz,
+                if status.stale { " STALE" } else { "" },
                 if status.tracked.is_empty() { "-".into() } else { status.tracked.join(",") },
                 if status.lost.is_empty() { "-".into() } else { status.lost.join(",") },
                 last,
                 s.malformed,
                 s.stale,
                 s.missed,
+                s.unconfirmed,
+                s.resyncs,
+                s.foreign,
                 status.verbal_malformed,
+                refused_sender,
+                refused_long,
+                refused_fast,
             );
             if tty { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
         }

@@ -122,6 +122,18 @@ pub struct Log {
 }
 
 impl Log {
+    /// A session event (3 = WARNING).
+    pub fn event(t_ns: u64, level: u8, name: &str, message: &str) -> Self {
+        Self {
+            timestamp: Time::from_ns(t_ns),
+            level,
+            message: message.to_string(),
+            name: name.to_string(),
+            file: String::new(),
+            line: 0,
+        }
+    }
+
     pub fn verbal(t_ns: u64, v: &VerbalMsg) -> Self {
         Self {
             timestamp: Time::from_ns(t_ns),

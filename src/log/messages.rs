@@ -156,6 +156,18 @@ pub enum MarkerKind {
     EpisodeEnd,
 }
 
+/// `/lure/mocap_frame` (live sessions): the mocap frame the record tick used, on both clocks: Motive's own
+/// timestamp and when lure received it (ns since the session start, the log's clock), so latency can be
+/// measured and the two clocks related.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct MocapFrameMsg {
+    pub frame_number: i32,
+    /// Motive's timestamp of the frame, s since its stream started.
+    pub motive_timestamp_s: f64,
+    /// When the frame arrived, ns on the log's clock.
+    pub received_ns: u64,
+}
+
 /// `/lure/markers`: a scenario or episode boundary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct MarkerMsg {

@@ -34,6 +34,9 @@ pub mod topics {
     pub const TF: &str = "/tf";
     pub const SCENE: &str = "/scene";
     pub const VERBAL_LOG: &str = "/verbal_log";
+    /// Live sessions only (their channels are added on first use, so other logs do not change).
+    pub const MOCAP_FRAME: &str = "/lure/mocap_frame";
+    pub const EVENTS: &str = "/lure/events";
 }
 
 /// A log problem, naming the file and, where there is one, the topic.
@@ -57,6 +60,10 @@ pub enum LogError {
     NotMcap { path: PathBuf, message: String },
     #[error("log {path} has no `{topic}` messages; a {kind} log needs them")]
     MissingTopic { path: PathBuf, topic: String, kind: String },
+    #[error(
+        "log {path}: none of its {undecodable} `{topic}` messages decodes (first: {first}); a {kind} log needs them"
+    )]
+    UndecodableTopic { path: PathBuf, topic: String, kind: String, undecodable: u64, first: String },
     #[error("log {path} uses lure schema version {found}; this lure reads up to version {supported}")]
     NewerSchema { path: PathBuf, found: u32, supported: u32 },
 }

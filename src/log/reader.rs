@@ -282,15 +282,25 @@ pub fn read_session(path: &Path) -> Result<Session, LogError> {
         });
     }
     let session = Session { path: path.to_path_buf(), info, robot, rod, human, obstacles, verbal, markers, report };
+    // What every log of its kind that lure writes holds. Verbal commands are not required (a session in which
+    // nobody spoke has no episodes, and says so); a live session holds what the Motive scene streamed.
     let required: &[&str] = match session.info.source {
         SessionSource::Sim => &[topics::ROBOT_STATE],
-        SessionSource::Live | SessionSource::Synthetic => {
-            &[topics::ROBOT_STATE, topics::ROD, topics::HUMAN, topics::OBSTACLES, topics::VERBAL]
-        }
+        SessionSource::Synthetic => &[topics::ROBOT_STATE, topics::ROD, topics::HUMAN, topics::OBSTACLES],
+        SessionSource::Live => &[],
     };
     let kind = format!("{:?}", session.info.source).to_lowercase();
     for topic in required {
         if session.report.topics.get(*topic).is_none_or(|s| s.count == 0) {
+            if let Some((n, first)) = bad.get(*topic) {
+                return Err(LogError::UndecodableTopic {
+                    path: path.to_path_buf(),
+                    topic: topic.to_string(),
+                    kind,
+                    undecodable: *n,
+                    first: first.clone(),
+                });
+            }
             return Err(missing(topic, &kind));
         }
     }

@@ -40,6 +40,9 @@ struct Channels {
     tf: u16,
     scene: u16,
     verbal_log: u16,
+    /// Added on first use.
+    mocap_frame: Option<u16>,
+    events: Option<u16>,
 }
 
 /// Writes one session. Call [`LogWriter::finish`] at the end; a dropped writer also finishes the file.
@@ -90,6 +93,8 @@ impl LogWriter {
             tf: channel(&mut mcap, topics::TF, "foxglove.FrameTransform", foxglove::FRAME_TRANSFORM_SCHEMA.as_bytes())?,
             scene: channel(&mut mcap, topics::SCENE, "foxglove.SceneUpdate", foxglove::SCENE_UPDATE_SCHEMA.as_bytes())?,
             verbal_log: channel(&mut mcap, topics::VERBAL_LOG, "foxglove.Log", foxglove::LOG_SCHEMA.as_bytes())?,
+            mocap_frame: None,
+            events: None,
         };
         let mut w = Self {
             mcap,
@@ -179,6 +184,38 @@ impl LogWriter {
 
     pub fn marker(&mut self, t_ns: u64, m: &MarkerMsg) -> Result<(), LogError> {
         self.put(self.ch.markers, t_ns, m)
+    }
+
+    /// A channel added on first use.
+    fn lazy_channel(&mut self, topic: &str, schema: &str, data: &[u8]) -> Result<u16, LogError> {
+        let path = self.path.clone();
+        let err = |e: mcap::McapError| LogError::Write { path: path.clone(), message: e.to_string() };
+        let sid = self.mcap.add_schema(schema, "jsonschema", data).map_err(err)?;
+        self.mcap.add_channel(sid, topic, "json", &std::collections::BTreeMap::new()).map_err(err)
+    }
+
+    /// The mocap frame a live record tick used (`/lure/mocap_frame`).
+    pub fn mocap_frame(&mut self, t_ns: u64, m: &MocapFrameMsg) -> Result<(), LogError> {
+        let id = match self.ch.mocap_frame {
+            Some(id) => id,
+            None => {
+                let id = self.lazy_channel(topics::MOCAP_FRAME, "lure.MocapFrame", &schema_json::<MocapFrameMsg>())?;
+                *self.ch.mocap_frame.insert(id)
+            }
+        };
+        self.put(id, t_ns, m)
+    }
+
+    /// A session event (`/lure/events`, a Foxglove log line): the stream stopped, resumed, a set-up warning.
+    pub fn event(&mut self, t_ns: u64, level: u8, name: &str, message: &str) -> Result<(), LogError> {
+        let id = match self.ch.events {
+            Some(id) => id,
+            None => {
+                let id = self.lazy_channel(topics::EVENTS, "foxglove.Log", foxglove::LOG_SCHEMA.as_bytes())?;
+                *self.ch.events.insert(id)
+            }
+        };
+        self.put(id, t_ns, &Log::event(t_ns, level, name, message))
     }
 
     fn maybe_scene(&mut self, t_ns: u64) -> Result<(), LogError> {

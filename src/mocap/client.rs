@@ -3,11 +3,12 @@
 //! with KEEPALIVE). Receiving runs on a thread per socket; decoding and counting on the caller's.
 
 use super::natnet::{self, Packet, ServerInfo, Version, encode};
+use super::sync::{FrameSync, Verdict};
 use super::{Mapper, MocapError, MocapFrame, MocapSource, SourceStats};
 use crate::config::MocapConfig;
-use std::net::{Ipv4Addr, SocketAddr, ToSocketAddrs, UdpSocket};
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, ToSocketAddrs, UdpSocket};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::{Duration, Instant};
 
@@ -41,6 +42,18 @@ pub fn parse_url(url: &str) -> Result<SocketAddr, MocapError> {
         .ok_or_else(|| bad("no IPv4 address"))
 }
 
+/// The local interface lure's sockets bind to: `mocap.interface` when set, else loopback for a server on
+/// loopback and every interface otherwise.
+fn local_interface(cfg: &MocapConfig, server: SocketAddr) -> Result<Ipv4Addr, MocapError> {
+    if !cfg.interface.is_empty() {
+        return cfg.interface.parse().map_err(|_| MocapError::Url {
+            url: cfg.interface.clone(),
+            message: "mocap.interface: expected an IPv4 address of this machine, e.g. 192.168.1.20".into(),
+        });
+    }
+    Ok(if server.ip().is_loopback() { Ipv4Addr::LOCALHOST } else { Ipv4Addr::UNSPECIFIED })
+}
+
 /// A connected NatNet client.
 pub struct NatNetClient {
     server: SocketAddr,
@@ -52,8 +65,12 @@ pub struct NatNetClient {
     mode: Mode,
     keepalive: Duration,
     last_keepalive: Instant,
-    last_frame: Option<i32>,
+    sync: FrameSync<MocapFrame>,
+    /// Frames passed on by the sync and not yet returned (a re-synchronisation releases several).
+    ready: std::collections::VecDeque<MocapFrame>,
     stats: SourceStats,
+    /// Datagrams the receive threads dropped for coming from another sender.
+    foreign: Arc<AtomicU64>,
     cfg: MocapConfig,
 }
 
@@ -62,12 +79,34 @@ fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> MocapError {
     move |source| MocapError::Io { context, source }
 }
 
-/// Forwards every datagram on `socket` to `tx` until `stop` is set or the receiver is gone.
-fn spawn_reader(socket: UdpSocket, tx: Sender<Vec<u8>>, stop: Arc<AtomicBool>) {
+/// Which senders a socket takes datagrams from.
+#[derive(Debug, Clone, Copy)]
+enum From {
+    /// The server's command port itself (unicast frames and replies).
+    Exactly(SocketAddr),
+    /// Any port of the server's host (multicast frames are sent from Motive's data socket).
+    Host(IpAddr),
+}
+
+impl From {
+    fn admits(self, sender: SocketAddr) -> bool {
+        match self {
+            From::Exactly(a) => sender == a,
+            From::Host(ip) => sender.ip() == ip,
+        }
+    }
+}
+
+/// Forwards every datagram on `socket` from a sender `from` admits to `tx` (counting the others in
+/// `foreign`) until `stop` is set or the receiver is gone.
+fn spawn_reader(socket: UdpSocket, from: From, foreign: Arc<AtomicU64>, tx: Sender<Vec<u8>>, stop: Arc<AtomicBool>) {
     std::thread::spawn(move || {
         let mut buf = vec![0u8; natnet::MAX_PACKET + 64];
         while !stop.load(Ordering::Relaxed) {
             match socket.recv_from(&mut buf) {
+                Ok((_, sender)) if !from.admits(sender) => {
+                    foreign.fetch_add(1, Ordering::Relaxed);
+                }
                 Ok((n, _)) => {
                     if tx.send(buf[..n].to_vec()).is_err() {
                         return;
@@ -85,9 +124,11 @@ impl NatNetClient {
     pub fn connect(url: &str, mode: Mode, cfg: &MocapConfig) -> Result<Self, MocapError> {
         let server = parse_url(url)?;
         let addr = server.to_string();
-        let command = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).map_err(io("binding the command socket"))?;
+        let local = local_interface(cfg, server)?;
+        let command = UdpSocket::bind((local, 0)).map_err(io(format!("binding the command socket on {local}")))?;
         command.set_read_timeout(Some(Duration::from_millis(100))).map_err(io("command socket"))?;
-        let timeout = Duration::from_secs_f32(cfg.connect_timeout_s);
+        // Checked by MocapConfig::validate (0.01-3600 s).
+        let timeout = Duration::from_secs_f64(f64::from(cfg.connect_timeout_s));
         let send = |msg: &[u8]| command.send_to(msg, server).map_err(io(format!("sending to {addr}")));
         let mut buf = vec![0u8; natnet::MAX_PACKET + 64];
         // Waits for one kind of answer, repeating the request every 0.5 s.
@@ -107,7 +148,8 @@ impl NatNetClient {
                     next_send = Instant::now() + Duration::from_millis(500);
                 }
                 let n = match command.recv_from(&mut buf) {
-                    Ok((n, _)) => n,
+                    Ok((n, sender)) if sender == server => n,
+                    Ok(_) => continue,
                     Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
                         continue;
                     }
@@ -135,15 +177,19 @@ impl NatNetClient {
         };
         let (tx, rx) = channel();
         let stop = Arc::new(AtomicBool::new(false));
-        spawn_reader(command.try_clone().map_err(io("command socket"))?, tx.clone(), stop.clone());
+        let foreign = Arc::new(AtomicU64::new(0));
+        let command_reader = command.try_clone().map_err(io("command socket"))?;
+        spawn_reader(command_reader, From::Exactly(server), foreign.clone(), tx.clone(), stop.clone());
         if mode == Mode::Multicast {
             let port = info.data_port.unwrap_or(natnet::DATA_PORT);
             let group = Ipv4Addr::from(info.multicast_group.unwrap_or(natnet::MULTICAST_GROUP));
-            let data = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, port))
-                .map_err(io(format!("binding data port {port} (is another NatNet client running here?)")))?;
-            data.join_multicast_v4(&group, &Ipv4Addr::UNSPECIFIED).map_err(io(format!("joining {group}")))?;
+            // Bound to the group, so only its datagrams arrive, and joined on the configured interface.
+            let data = UdpSocket::bind((group, port))
+                .map_err(io(format!("binding data port {group}:{port} (is another NatNet client running here?)")))?;
+            data.join_multicast_v4(&group, &local).map_err(io(format!("joining {group} on {local}")))?;
             data.set_read_timeout(Some(Duration::from_millis(100))).map_err(io("data socket"))?;
-            spawn_reader(data, tx, stop.clone());
+            // Frames come from Motive's data socket, another port of the server's host.
+            spawn_reader(data, From::Host(server.ip()), foreign.clone(), tx, stop.clone());
         }
         Ok(Self {
             server,
@@ -153,10 +199,12 @@ impl NatNetClient {
             mapper: Mapper::new(&model, cfg),
             info,
             mode,
-            keepalive: Duration::from_secs_f32(cfg.keepalive_s),
+            keepalive: Duration::from_secs_f64(f64::from(cfg.keepalive_s)),
             last_keepalive: Instant::now(),
-            last_frame: None,
+            sync: FrameSync::default(),
+            ready: std::collections::VecDeque::new(),
             stats: SourceStats::default(),
+            foreign,
             cfg: cfg.clone(),
         })
     }
@@ -177,6 +225,9 @@ impl MocapSource for NatNetClient {
     fn next_frame(&mut self, timeout: Duration) -> Result<Option<MocapFrame>, MocapError> {
         let deadline = Instant::now() + timeout;
         loop {
+            if let Some(f) = self.ready.pop_front() {
+                return Ok(Some(f));
+            }
             if self.mode == Mode::Unicast && self.last_keepalive.elapsed() >= self.keepalive {
                 self.last_keepalive = Instant::now();
                 // A failed keepalive is not fatal: the stream-gap report says what it means.
@@ -196,16 +247,15 @@ impl MocapSource for NatNetClient {
             };
             match natnet::decode(&datagram, self.info.natnet_version) {
                 Ok(Packet::Frame(f)) => {
-                    if let Some(last) = self.last_frame {
-                        if f.frame_number <= last {
-                            self.stats.stale += 1;
-                            continue;
-                        }
-                        self.stats.missed += (i64::from(f.frame_number) - i64::from(last) - 1).max(0) as u64;
+                    let (verdict, pass) = self.sync.see(f.frame_number, f.timestamp_s, self.mapper.frame(&f));
+                    match verdict {
+                        Verdict::Accept { missed } => self.stats.missed += missed,
+                        Verdict::Resync => self.stats.resyncs += 1,
+                        Verdict::Stale => self.stats.stale += 1,
+                        Verdict::Unconfirmed => self.stats.unconfirmed += 1,
                     }
-                    self.last_frame = Some(f.frame_number);
-                    self.stats.frames += 1;
-                    return Ok(Some(self.mapper.frame(&f)));
+                    self.stats.frames += pass.len() as u64;
+                    self.ready.extend(pass);
                 }
                 // Motive re-sends the model when assets change.
                 Ok(Packet::ModelDef(m)) => self.mapper = Mapper::new(&m, &self.cfg),
@@ -216,6 +266,6 @@ impl MocapSource for NatNetClient {
     }
 
     fn stats(&self) -> SourceStats {
-        self.stats
+        SourceStats { foreign: self.foreign.load(Ordering::Relaxed), ..self.stats }
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod client;
 pub mod natnet;
+pub mod sync;
 
 use crate::config::{BoneCoordinates, MocapConfig, ObstacleConfig, ObstacleShape, UpAxis};
 use crate::geom::{Pose, Quat, Vec3, yaw};
@@ -63,10 +64,16 @@ pub trait MocapSource {
 pub struct SourceStats {
     pub frames: u64,
     pub malformed: u64,
-    /// Frames that arrived with a frame number not above the last one (dropped).
+    /// Frames that arrived with a frame number at or a little below the last one (dropped).
     pub stale: u64,
     /// Frames missing between consecutive frame numbers.
     pub missed: u64,
+    /// Frames far from the stream's numbering, dropped unconfirmed ([`sync::FrameSync`]).
+    pub unconfirmed: u64,
+    /// Times the stream re-synchronised to a new numbering (a Motive restart, a wrap).
+    pub resyncs: u64,
+    /// Datagrams from senders other than the server (dropped).
+    pub foreign: u64,
 }
 
 /// The rotation taking Motive's axes to ours.
@@ -266,4 +273,43 @@ pub fn roles(frame: &MocapFrame, cfg: &MocapConfig) -> Roles {
         }
     };
     Roles { human, rod, robot, obstacles, lost, tracked }
+}
+
+/// What the first frames of a session say about the set-up: a person standing (pelvis 0.5-1.5 m above the
+/// floor, shoulders above the pelvis), the rod's tip and the robot's base near the floor (below 1.5 m and
+/// 0.8 m, above -0.3 m). A scene that fails this is most often streamed with the other up axis, or in
+/// centimetres; each problem names the setting to change.
+pub fn setup_problems(r: &Roles, cfg: &MocapConfig) -> Vec<String> {
+    let axis = match cfg.up_axis {
+        UpAxis::Y => "y",
+        UpAxis::Z => "z",
+    };
+    let hint =
+        format!("check Motive's Up Axis against `mocap.up_axis` (now \"{axis}\") and that Motive streams metres");
+    let mut out = Vec::new();
+    if let Some(h) = r.human.as_ref().filter(|h| h.tracked) {
+        let pelvis = h.pelvis_m[2];
+        if !(0.5..=1.5).contains(&pelvis) {
+            out.push(format!("the person's pelvis is {pelvis:.2} m above the floor, not 0.5-1.5 m: {hint}"));
+        }
+        let shoulders = 0.5 * (h.left_shoulder_m[2] + h.right_shoulder_m[2]);
+        if shoulders <= pelvis {
+            out.push(format!(
+                "the person's shoulders ({shoulders:.2} m) are not above the pelvis ({pelvis:.2} m): {hint}"
+            ));
+        }
+    }
+    if let Some(rod) = r.rod.as_ref().filter(|r| r.tracked) {
+        let z = rod.tip_m[2];
+        if !(-0.3..=1.5).contains(&z) {
+            out.push(format!("the rod's tip is {z:.2} m above the floor, not below 1.5 m: {hint}"));
+        }
+    }
+    if let Some((pose, true)) = r.robot {
+        let z = pose.translation.z;
+        if !(-0.3..=0.8).contains(&z) {
+            out.push(format!("the robot's base is {z:.2} m above the floor, not below 0.8 m: {hint}"));
+        }
+    }
+    out
 }

@@ -12,12 +12,71 @@ fn pose_of(p: &urdf_rs::Pose) -> Pose {
     Pose::from_parts(Vec3::new(x as f32, y as f32, z as f32), quat_from_rpy(r as f32, pi as f32, ya as f32))
 }
 
-/// Reads the URDF the robot config names and resolves its joints and feet.
+/// Reads the URDF the robot config names and resolves its joints and feet. lure reads no visuals: they are
+/// dropped before parsing, so a description as manufacturers ship it (several `<material>` elements in a
+/// visual, which ROS's parser takes and urdf-rs refuses as a repeated field; mesh visuals) loads.
 pub fn load(cfg: &RobotConfig) -> Result<RobotModel, RobotError> {
     let path = cfg.urdf.display().to_string();
-    let robot =
-        urdf_rs::read_file(&cfg.urdf).map_err(|e| RobotError::Read { path: path.clone(), message: e.to_string() })?;
+    let read = |message: String| RobotError::Read { path: path.clone(), message };
+    let text = std::fs::read_to_string(&cfg.urdf).map_err(|e| read(e.to_string()))?;
+    let robot = urdf_rs::read_from_string(&without_visuals(&text)).map_err(|e| read(e.to_string()))?;
     from_urdf(&robot, cfg, &path)
+}
+
+/// `xml` without its comments and `<visual>` elements (which do not nest), everything else as it was.
+pub fn without_visuals(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    loop {
+        let comment = rest.find("<!--");
+        let visual = find_tag(rest, "visual");
+        match (comment, visual) {
+            (Some(c), v) if v.is_none_or(|v| c < v) => {
+                out.push_str(&rest[..c]);
+                // An unclosed comment runs to the end; the parser reports what is left.
+                rest = rest[c..].find("-->").map_or("", |e| &rest[c + e + 3..]);
+            }
+            (_, Some(v)) => {
+                out.push_str(&rest[..v]);
+                let after = &rest[v..];
+                let Some(open_end) = after.find('>') else {
+                    // A cut-off tag: leave it for the parser to report.
+                    out.push_str(after);
+                    return out;
+                };
+                rest = if after[..open_end].ends_with('/') {
+                    &after[open_end + 1..]
+                } else {
+                    match after.find("</visual>") {
+                        Some(e) => &after[e + "</visual>".len()..],
+                        None => {
+                            out.push_str(after);
+                            return out;
+                        }
+                    }
+                };
+            }
+            _ => {
+                out.push_str(rest);
+                return out;
+            }
+        }
+    }
+}
+
+/// Where the first `<name` start tag is (followed by whitespace, `>` or `/`).
+fn find_tag(s: &str, name: &str) -> Option<usize> {
+    let open = format!("<{name}");
+    let mut from = 0;
+    while let Some(i) = s[from..].find(&open) {
+        let at = from + i;
+        match s[at + open.len()..].chars().next() {
+            Some(c) if c.is_whitespace() || c == '>' || c == '/' => return Some(at),
+            None => return None,
+            _ => from = at + open.len(),
+        }
+    }
+    None
 }
 
 /// Builds the model from a parsed URDF; `path` only names it in errors.
@@ -225,6 +284,15 @@ fn combine(a: Inertial, b: Inertial) -> Inertial {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn visuals_and_comments_are_dropped_and_nothing_else() {
+        let xml = "<robot><!-- <visual> --><link name=\"a\"><visual><material name=\"x\"/><material name=\"y\"/></visual><visual/><visuals/><collision/></link></robot>";
+        assert_eq!(without_visuals(xml), "<robot><link name=\"a\"><visuals/><collision/></link></robot>");
+        // Cut-off input is passed on for the parser to report.
+        assert_eq!(without_visuals("<robot><visual"), "<robot><visual");
+        assert_eq!(without_visuals("<robot><!-- open"), "<robot>");
+    }
     use crate::config::RobotConfig;
 
     fn go2() -> RobotModel {

@@ -116,6 +116,12 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         vec!["config", "show", "weather"],
         vec!["config", "show", "robot", "--set", "pd.kp_nm_per_rad=30"],
         vec!["sim", "--seconds", "-1"],
+        vec!["sim", "--seconds", "1e30"],
+        vec!["sim", "--seconds", "inf"],
+        vec!["sim", "--set", "robot.pd.kp_nm_per_rad=inf"],
+        vec!["sim", "--set", "robot.spawn.base_height_m=1e30"],
+        vec!["sim", "--set", "sim.randomization.added_mass_kg=[0, 1e30]"],
+        vec!["bench", "log", "--minutes", "1e30"],
         vec!["bench", "sim", "--robots", "0"],
     ] {
         let o = lure(&args);
@@ -140,6 +146,26 @@ fn one_override_flag_names_what_is_wrong() {
         let o = lure(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(says) && !stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// `lure inspect DIR | head -1`: a closed pipe ends the program quietly with success, as ripgrep does.
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    assert!(lure(&["sim", "--seconds", "0.5", "--out", log.to_str().unwrap()]).status.success());
+    for _ in 0..5 {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+            .args(["inspect", dir.path().to_str().unwrap()])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert!(o.status.success(), "{:?}: {}", o.status, String::from_utf8_lossy(&o.stderr));
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
     }
 }
 

@@ -150,7 +150,7 @@ fn bad_files_are_clear_errors() {
 fn missing_required_topic_is_named_and_newer_schema_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("nohuman.mcap");
-    let mut w = LogWriter::create(&path, &info(SessionSource::Live), 0, WriterOptions::default()).unwrap();
+    let mut w = LogWriter::create(&path, &info(SessionSource::Synthetic), 0, WriterOptions::default()).unwrap();
     w.obstacles(0, &ObstaclesMsg { obstacles: vec![] }).unwrap();
     w.robot_state(0, &state(0.0)).unwrap();
     w.rod(0, &RodMsg { tip_m: [0.0; 3], goal_m: [0.0; 3], tracked: true }).unwrap();
@@ -199,4 +199,36 @@ fn reads_the_python_written_fixture() {
     let scene = lure::scene::reconstruct(&s).unwrap();
     assert_eq!(scene.episodes.len(), 1);
     assert_eq!(scene.episodes[0].scenario.name(), "come-here");
+}
+
+/// When every message of a required topic is undecodable, the error says how many there were, not that
+/// there are none.
+#[test]
+fn undecodable_messages_are_counted_in_the_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("garbled.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&path).unwrap())).unwrap();
+    let mut channel = |topic: &str| {
+        let schema = w.add_schema("x", "jsonschema", b"{}").unwrap();
+        w.add_channel(schema, topic, "json", &Default::default()).unwrap()
+    };
+    let ids: Vec<(u16, &str)> = [topics::SESSION, topics::ROBOT_STATE, topics::ROD, topics::HUMAN, topics::OBSTACLES]
+        .iter()
+        .map(|t| (channel(t), *t))
+        .collect();
+    let mut put = |id: u16, t: u64, data: &[u8]| {
+        let header = mcap::records::MessageHeader { channel_id: id, sequence: 0, log_time: t, publish_time: t };
+        w.write_to_known_channel(&header, data).unwrap();
+    };
+    put(ids[0].0, 0, &serde_json::to_vec(&info(SessionSource::Synthetic)).unwrap());
+    put(ids[1].0, 0, &serde_json::to_vec(&state(0.0)).unwrap());
+    put(ids[2].0, 0, &serde_json::to_vec(&RodMsg { tip_m: [0.0; 3], goal_m: [0.0; 3], tracked: true }).unwrap());
+    for k in 0..68 {
+        put(ids[3].0, k, b"{\"left_shoulder_m\": \"garbled\"}");
+    }
+    put(ids[4].0, 0, &serde_json::to_vec(&ObstaclesMsg { obstacles: vec![] }).unwrap());
+    w.finish().unwrap();
+    drop(w);
+    let e = log::read_session(&path).unwrap_err().to_string();
+    assert!(e.contains("68") && e.contains(topics::HUMAN) && e.contains("garbled.mcap"), "{e}");
 }

@@ -209,6 +209,11 @@ struct Loopback {
 
 impl Loopback {
     fn start(version: Version) -> Self {
+        Self::streaming_for(version, Duration::MAX)
+    }
+
+    /// Streams for `stream` after the client connected, then goes silent (a stopped Motive).
+    fn streaming_for(version: Version, stream: Duration) -> Self {
         let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
         socket.set_read_timeout(Some(Duration::from_millis(2))).unwrap();
         let port = socket.local_addr().unwrap().port();
@@ -239,6 +244,7 @@ impl Loopback {
                 }
                 if let Some(c) = client
                     && Instant::now() >= next
+                    && t0.elapsed() < stream
                 {
                     next += Duration::from_micros(8333);
                     n += 1;
@@ -318,4 +324,246 @@ fn collect_without_a_server_times_out_with_a_clear_error() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("no answer from the NatNet server") && err.contains("SERVERINFO"), "{err}");
+}
+
+/// A NatNet server the test drives frame by frame: the handshake on a thread, then the test sends.
+fn connected(version: Version) -> (lure::mocap::client::NatNetClient, UdpSocket, std::net::SocketAddr) {
+    let server = UdpSocket::bind("127.0.0.1:0").unwrap();
+    server.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+    let port = server.local_addr().unwrap().port();
+    let answer = server.try_clone().unwrap();
+    let handshake = std::thread::spawn(move || {
+        let mut buf = [0u8; 2048];
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            let Ok((_, from)) = answer.recv_from(&mut buf) else { continue };
+            let id = u16::from_le_bytes([buf[0], buf[1]]);
+            if id == CONNECT {
+                let info = ServerInfo { natnet_version: version, ..ServerInfo::default() };
+                answer.send_to(&natnet::encode::server_info(&info), from).unwrap();
+            } else if id == REQUEST_MODELDEF {
+                answer.send_to(&natnet::encode::modeldef(&model(), version), from).unwrap();
+                return from;
+            }
+        }
+        panic!("no client");
+    });
+    let url = format!("natnet://127.0.0.1:{port}");
+    let client =
+        lure::mocap::client::NatNetClient::connect(&url, lure::mocap::client::Mode::Unicast, &MocapConfig::default())
+            .unwrap();
+    (client, server, handshake.join().unwrap())
+}
+
+/// Frame numbers the client hands out within `wait`.
+fn received(client: &mut lure::mocap::client::NatNetClient, wait: Duration) -> Vec<i32> {
+    use lure::mocap::MocapSource;
+    let mut out = Vec::new();
+    let deadline = Instant::now() + wait;
+    while let Some(f) = client.next_frame(deadline.saturating_duration_since(Instant::now())).unwrap() {
+        out.push(f.frame_number);
+    }
+    out
+}
+
+/// One bad datagram must not freeze a session: a frame from another host (a spoofed sender on another
+/// loopback address) is dropped, a frame numbered 2^31-1 from the server itself costs only that frame, and a
+/// Motive restart (numbers from 0 again) re-synchronises within a few frames.
+#[test]
+fn spoofed_far_and_restarted_frames_do_not_freeze_the_stream() {
+    use lure::mocap::MocapSource;
+    let (mut client, server, to) = connected(Version::V4_1);
+    let send = |s: &UdpSocket, n: i32| {
+        s.send_to(&natnet::encode::frame(&frame(n, n as f32 / 120.0), Version::V4_1), to).unwrap()
+    };
+    let spoofer = UdpSocket::bind("127.0.0.2:0").expect("Linux routes all of 127.0.0.0/8 to loopback");
+    for n in 1..=20 {
+        send(&server, n);
+    }
+    // A spoofed frame far ahead, from another address, and one numbered 2^31-1 from the server itself.
+    send(&spoofer, 1_000_000);
+    send(&server, i32::MAX);
+    for n in 21..=40 {
+        send(&server, n);
+        if n % 5 == 0 {
+            send(&spoofer, n + 100);
+        }
+    }
+    let got = received(&mut client, Duration::from_millis(300));
+    assert_eq!(got, (1..=40).collect::<Vec<_>>(), "every real frame, in order, and nothing else");
+    let s = client.stats();
+    assert_eq!((s.foreign, s.unconfirmed, s.resyncs), (5, 1, 0), "{s:?}");
+    // Motive restarts: its numbers start again at 1; the stream follows within a few frames.
+    for n in 1..=10 {
+        send(&server, n);
+    }
+    let got = received(&mut client, Duration::from_millis(300));
+    assert_eq!(got, (1..=10).collect::<Vec<_>>(), "the frames held while the new numbering was confirmed too");
+    assert_eq!(client.stats().resyncs, 1);
+}
+
+/// Fuzzing through the client: valid frames interleaved with mutated ones (flipped bits, mutated frame
+/// numbers, cuts, garbage), ten mutated datagrams to one valid frame; then the stream goes on clean. Nothing
+/// panics, most valid frames come through the storm (a damaged datagram that still decodes, with its number
+/// intact, stands in for its frame), and afterwards every valid frame does: the stream never freezes.
+/// `LURE_FUZZ_DATAGRAMS` sets the number of mutated datagrams (default 3000).
+#[test]
+fn mutated_datagrams_interleaved_with_valid_frames_do_not_freeze_the_stream() {
+    let mutated: usize = std::env::var("LURE_FUZZ_DATAGRAMS").ok().and_then(|v| v.parse().ok()).unwrap_or(3000);
+    for version in [Version::V3_1, Version::V4_1] {
+        let (mut client, server, to) = connected(version);
+        let mut rng = Rng::seed(11);
+        let t0 = Instant::now();
+        let per = 10;
+        let valid = (mutated / per).max(1) as i32;
+        let mut got = Vec::new();
+        let encode = |n: i32| natnet::encode::frame(&frame(n, n as f32 / 120.0), version);
+        for n in 1..=valid {
+            let good = encode(n);
+            for _ in 0..per {
+                let mut d = good.clone();
+                match rng.next_u64() % 5 {
+                    // Flipped bits anywhere (the frame number and timestamp too).
+                    0 | 1 => {
+                        for _ in 0..1 + rng.next_u64() % 4 {
+                            let i = (rng.next_u64() as usize) % d.len();
+                            d[i] ^= 1 << (rng.next_u64() % 8);
+                        }
+                    }
+                    // A mutated frame number (bytes 4..8 of a FRAMEOFDATA), the rest intact.
+                    2 => {
+                        let m = rng.next_u64() as i32;
+                        d[4..8].copy_from_slice(&m.to_le_bytes());
+                    }
+                    // Cut short.
+                    3 => d.truncate((rng.next_u64() as usize) % d.len()),
+                    // Garbage of the same length.
+                    _ => d.iter_mut().for_each(|b| *b = rng.next_u64() as u8),
+                }
+                server.send_to(&d, to).unwrap();
+            }
+            server.send_to(&good, to).unwrap();
+            // Drained as we go, so no socket buffer overflows.
+            if n % 20 == 0 {
+                got.extend(received(&mut client, Duration::from_millis(2)));
+            }
+        }
+        got.extend(received(&mut client, Duration::from_millis(200)));
+        let through: std::collections::BTreeSet<i32> =
+            got.iter().copied().filter(|n| (1..=valid).contains(n)).collect();
+        // Then the stream goes on clean: every frame comes out.
+        for n in valid + 1..=valid + 50 {
+            server.send_to(&encode(n), to).unwrap();
+        }
+        let after = received(&mut client, Duration::from_millis(300));
+        let stats = lure::mocap::MocapSource::stats(&client);
+        eprintln!(
+            "NatNet {version}: {mutated} mutated datagrams, {valid} valid frames interleaved, {} of them through, in {:.2} s; then {} of 50; {stats:?}",
+            through.len(),
+            t0.elapsed().as_secs_f64(),
+            after.iter().filter(|n| **n > valid).count()
+        );
+        assert_eq!(
+            after.iter().copied().filter(|n| *n > valid).collect::<Vec<_>>(),
+            (valid + 1..=valid + 50).collect::<Vec<_>>(),
+            "NatNet {version}: the stream froze"
+        );
+        assert!(
+            through.len() as f64 >= 0.8 * f64::from(valid),
+            "NatNet {version}: {} of {valid} valid frames through",
+            through.len()
+        );
+    }
+}
+
+fn collect_live(server: &Loopback, extra: &[&str], out: &std::path::Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["collect", "--mocap", &format!("natnet://127.0.0.1:{}", server.port), "--natnet-mode", "unicast"])
+        .args(["--verbal", "none", "--scenario", "go-there", "--out", out.to_str().unwrap()])
+        .args(extra)
+        .current_dir(repo())
+        .output()
+        .unwrap()
+}
+
+/// A stream that stops is logged as not tracked within `stale_after_s`, with an event saying so; live logs
+/// carry Motive's timestamp beside the receive time; a session with no verbal input is a valid log.
+#[test]
+fn a_stopped_stream_is_logged_as_not_tracked() {
+    let server = Loopback::streaming_for(Version::V4_1, Duration::from_millis(1000));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("stops.mcap");
+    let o = collect_live(&server, &["--duration", "2.5"], &out);
+    server.finish();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = lure::log::read_session(&out).unwrap();
+    let tracked_at: Vec<(f64, bool)> = s.human.iter().map(|(t, h)| (*t as f64 * 1e-9, h.tracked)).collect();
+    // The stream ran about 1 s after the handshake: tracked then, not tracked from ~0.2 s after it stopped.
+    assert!(tracked_at.iter().any(|(_, k)| *k), "{tracked_at:?}");
+    let last_tracked = tracked_at.iter().filter(|(_, k)| *k).map(|(t, _)| *t).fold(0.0, f64::max);
+    assert!(tracked_at.iter().filter(|(t, _)| *t > last_tracked).all(|(_, k)| !k), "{tracked_at:?}");
+    assert!(tracked_at.last().is_some_and(|(t, k)| !k && *t > last_tracked + 0.5), "{tracked_at:?}");
+    assert!(s.rod.iter().filter(|(t, _)| *t as f64 * 1e-9 > last_tracked).all(|(_, r)| !r.tracked));
+    // No robot state is logged from a stale pose.
+    assert!(s.robot.iter().all(|(t, _)| *t as f64 * 1e-9 <= last_tracked + 0.15));
+    let count = |topic: &str| s.report.topics.get(topic).map_or(0, |t| t.count);
+    assert!(count(lure::log::topics::EVENTS) >= 2, "stream stale and stopped events");
+    assert!(count(lure::log::topics::MOCAP_FRAME) >= 5);
+    // Nobody spoke: a valid log without episodes.
+    assert!(s.verbal.is_empty());
+    let o = Command::new(env!("CARGO_BIN_EXE_lure")).args(["inspect", out.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 episodes (no verbal commands)"));
+}
+
+/// Motive streams y up; a mapping that says z puts the person's pelvis at the floor: a warning naming the
+/// setting, or with `--strict` an error, the log still readable.
+#[test]
+fn a_wrong_up_axis_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Loopback::start(Version::V4_1);
+    let out = dir.path().join("warn.mcap");
+    let o = collect_live(&server, &["--duration", "1", "--set", "mocap.up_axis=\"z\""], &out);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("warning: mocap set-up") && err.contains("mocap.up_axis"), "{err}");
+    let out = dir.path().join("strict.mcap");
+    let o = collect_live(&server, &["--duration", "1", "--strict", "--set", "mocap.up_axis=\"z\""], &out);
+    server.finish();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--strict") && err.contains("mocap.up_axis"), "{err}");
+    lure::log::read_session(&out).expect("what was recorded before the error is kept");
+}
+
+/// Durations and rates that do not fit are refused naming the flag or key, never a panic.
+#[test]
+fn extreme_durations_and_rates_are_refused() {
+    for args in [
+        vec!["--duration", "inf"],
+        vec!["--duration", "1e300"],
+        vec!["--duration=-5"],
+        vec!["--duration", "nan"],
+        vec!["--set", "mocap.connect_timeout_s=1e30"],
+        vec!["--set", "mocap.keepalive_s=1e30"],
+        vec!["--set", "mocap.record_hz=1e-30"],
+        vec!["--set", "mocap.stale_after_s=-1"],
+        vec!["--set", "mocap.verbal.allow=[\"localhost\"]"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_lure"))
+            .args(["collect", "--mocap", "natnet://127.0.0.1:9", "--verbal", "none", "--out", "/nonexistent/x.mcap"])
+            .args(&args)
+            .current_dir(repo())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        let named = args.last().unwrap().trim_start_matches("--").split(['=', '.']).last().unwrap().to_string();
+        let key = if args[0] == "--set" {
+            args[1].split('=').next().unwrap().rsplit('.').next().unwrap().to_string()
+        } else {
+            "duration".into()
+        };
+        assert!(err.contains(&key) && !err.contains("panicked"), "{args:?} ({named}): {err}");
+    }
 }

@@ -72,3 +72,39 @@ fn another_urdf_with_the_same_structure_loads() {
     assert!((model.total_mass_kg() - 15.028).abs() < 1e-3, "{}", model.total_mass_kg());
     assert_eq!(model.joints[0].name, "FL_abad");
 }
+
+/// A description as manufacturers ship it (tests/fixtures/go2_manufacturer_style.urdf: visuals with several
+/// materials each, mesh visuals, a mesh collision, extra fixed links, transmissions, gazebo tags) loads,
+/// keeping only what lure reads, and stands like the shipped robot.
+#[test]
+fn a_description_as_manufacturers_ship_it_loads_and_stands() {
+    let path = repo().join("tests/fixtures/go2_manufacturer_style.urdf");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("<material name=\"dark\">"), "the fixture repeats materials in its visuals");
+    // urdf-rs alone refuses it, as it refuses Unitree's go2_description.urdf.
+    assert!(lure_urdf_rs_refuses(&text));
+    let model = robot::load(&cfg_with(&path, &[])).unwrap();
+    let shipped = robot::load(&cfg_with(&repo().join("assets/robots/go2/go2.urdf"), &[])).unwrap();
+    assert_eq!(model.joints.len(), 12);
+    assert_eq!(model.bodies.len(), shipped.bodies.len());
+    for link in ["imu", "radar", "head"] {
+        assert!(model.bodies[0].merged_links.contains(&link.to_string()), "{link} merges into the trunk");
+    }
+    assert!(model.warnings.iter().any(|w| w.contains("radar") && w.contains("mesh")), "{:?}", model.warnings);
+    assert!((model.total_mass_kg() - shipped.total_mass_kg() - 0.001).abs() < 1e-4, "{}", model.total_mass_kg());
+    // It stands as the shipped robot does.
+    let stand = |urdf: &std::path::Path| {
+        let mut d = super::util::defaults(&[], &[]);
+        d.robot.urdf = urdf.to_path_buf();
+        d.model = std::sync::Arc::new(robot::load(&d.robot).unwrap());
+        let mut w = super::util::world_with_robot(&d, &super::util::flat());
+        super::util::run(&mut w, 2.0, |_| {});
+        w.state(0).world_from_base.translation.z
+    };
+    let (a, b) = (stand(&path), stand(&repo().join("assets/robots/go2/go2.urdf")));
+    assert!((a - b).abs() < 0.01, "base height {a} against {b}");
+}
+
+fn lure_urdf_rs_refuses(text: &str) -> bool {
+    urdf_rs::read_from_string(text).is_err()
+}
