@@ -3,7 +3,6 @@
 
 use crate::log::{self, Session};
 use crate::scene;
-use anyhow::Context;
 use serde::Serialize;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -26,24 +25,8 @@ struct ScenarioTotals {
 }
 
 fn find_logs(path: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    if path.is_file() {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    anyhow::ensure!(path.is_dir(), "{}: no such file or directory", path.display());
-    let mut out = Vec::new();
-    let mut stack = vec![path.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).with_context(|| format!("listing {}", dir.display()))? {
-            let p = entry?.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|e| e == "mcap") {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
+    anyhow::ensure!(path.exists(), "{}: no such file or directory", path.display());
+    Ok(log::find_logs(path)?)
 }
 
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {

@@ -17,7 +17,7 @@ mod reader;
 mod writer;
 
 pub use messages::*;
-pub use reader::{GAP_NS, ReadReport, Session, TopicStats, read_session};
+pub use reader::{GAP_NS, ReadReport, Session, TopicStats, find_logs, read_session};
 pub use writer::{LogWriter, WriterOptions};
 
 use std::path::PathBuf;

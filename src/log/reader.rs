@@ -306,3 +306,25 @@ pub fn read_session(path: &Path) -> Result<Session, LogError> {
     }
     Ok(session)
 }
+
+/// The logs at `path`: the file itself, or every `.mcap` below the directory (recursively), in path order.
+pub fn find_logs(path: &Path) -> Result<Vec<std::path::PathBuf>, LogError> {
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let read = |p: &Path, source| LogError::Read { path: p.to_path_buf(), source };
+    let mut out = Vec::new();
+    let mut stack = vec![path.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).map_err(|e| read(&dir, e))? {
+            let p = entry.map_err(|e| read(&dir, e))?.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|e| e == "mcap") {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}

@@ -241,13 +241,17 @@ impl Perception {
     }
 }
 
+/// A small layout for tests: an 8-d text, a 5 x 4 map, the state inputs as given.
+#[cfg(test)]
+pub(crate) fn test_layout(velocity: bool, previous_goal: bool, command_clock: bool) -> NavLayout {
+    NavLayout::new("test-encoder v1".into(), 8, 5, 4, StateInputs { velocity, previous_goal, command_clock })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn layout_with(velocity: bool, previous_goal: bool, command_clock: bool) -> NavLayout {
-        NavLayout::new("test-encoder v1".into(), 8, 5, 4, StateInputs { velocity, previous_goal, command_clock })
-    }
+    use test_layout as layout_with;
 
     fn layout() -> NavLayout {
         layout_with(true, true, true)

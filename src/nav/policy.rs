@@ -184,12 +184,8 @@ impl NavPolicy {
 mod tests {
     use super::*;
 
-    fn layout_with(velocity: bool, previous_goal: bool, command_clock: bool) -> NavLayout {
-        NavLayout::new("test-encoder v1".into(), 8, 5, 4, StateInputs { velocity, previous_goal, command_clock })
-    }
-
     fn layout() -> NavLayout {
-        layout_with(true, true, true)
+        super::super::obs::test_layout(true, true, true)
     }
 
     #[test]
@@ -253,7 +249,7 @@ mod tests {
         let e = NavPolicy::load(&path, &other).err().unwrap().to_string();
         assert!(e.contains("layout.velocity"), "{e}");
         // The robot-state inputs can be taken from the file (what `lure eval nav` does); the encoder cannot.
-        let mine = layout_with(false, false, false);
+        let mine = super::super::obs::test_layout(false, false, false);
         let adopted = mine.with_state_inputs_of(&NavPolicy::read_meta(&path).unwrap().layout);
         assert_eq!(adopted, layout());
         NavPolicy::load(&path, &adopted).unwrap();

@@ -146,19 +146,7 @@ pub fn load_dir(dir: &Path, subjects: &[String]) -> anyhow::Result<Vec<(PathBuf,
         dir.display(),
         dir.display()
     );
-    let mut files = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for entry in std::fs::read_dir(&d).with_context(|| format!("reading {}", d.display()))? {
-            let p = entry?.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|e| e == "mcap") {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
+    let files = crate::log::find_logs(dir)?;
     let mut out = Vec::new();
     for f in files {
         let s = crate::log::read_session(&f).with_context(|| format!("reading {}", f.display()))?;
