@@ -8,6 +8,7 @@
 
 pub mod cli;
 pub mod config;
+pub mod deploy;
 pub mod eval;
 pub mod geom;
 pub mod human;

@@ -19,6 +19,9 @@ pub enum Bench {
     Log(LogArgs),
     /// Text encoders: how well each tells the commands' paraphrases apart, and how fast it embeds.
     Text(super::bench_text::TextArgs),
+    /// The deploy state estimator against the simulator's true state: velocity and position errors, the
+    /// drift during a mocap dropout.
+    Estimator(super::bench_estimator::EstimatorArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -70,6 +73,7 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
         Bench::Sim(a) => sim(a),
         Bench::Log(a) => log(a),
         Bench::Text(a) => super::bench_text::run(a),
+        Bench::Estimator(a) => super::bench_estimator::run(a),
     }
 }
 

@@ -8,6 +8,7 @@
 //! When no file is given, `configs/<name>.toml` in the current directory is used if present, otherwise the
 //! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
 
+mod deploy;
 mod mocap;
 mod nav;
 mod planner;
@@ -17,6 +18,7 @@ mod sim;
 mod synthetic;
 mod tracker;
 
+pub use deploy::{DeployConfig, EstimatorConfig, SimSensorsConfig};
 pub use mocap::{
     BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis, VerbalLimits,
 };
@@ -270,6 +272,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (MocapConfig::NAME, MocapConfig::DEFAULT_PATH),
     (NavConfig::NAME, NavConfig::DEFAULT_PATH),
     (SyntheticConfig::NAME, SyntheticConfig::DEFAULT_PATH),
+    (DeployConfig::NAME, DeployConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -287,6 +290,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         MocapConfig::NAME => render::<MocapConfig>(path, sets),
         NavConfig::NAME => render::<NavConfig>(path, sets),
         SyntheticConfig::NAME => render::<SyntheticConfig>(path, sets),
+        DeployConfig::NAME => render::<DeployConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

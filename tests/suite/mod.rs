@@ -1,6 +1,7 @@
 mod cli;
 mod collect;
 mod config;
+mod deploy;
 mod log;
 mod mocap;
 mod nav;

@@ -11,7 +11,7 @@
 //! | 3 | locomotion | planner, trackers, the closed loop, PPO |
 //! | 4 | log, scene, mocap, interaction | logs, scene reconstruction and scaling, NatNet, gesture and text |
 //! | 5 | nav, human, live | the navigation module, the synthetic person, the real-time session loop |
-//! | 6 | eval | the evaluation protocols and reports |
+//! | 6 | eval, deploy | the evaluation protocols and reports; the runtime next to the robot |
 //! | 7 | cli | the command line (imported by nothing but `main.rs`) |
 
 use super::util::repo;
@@ -25,7 +25,7 @@ const FLOORS: &[&[&str]] = &[
     &["locomotion"],
     &["log", "scene", "mocap", "interaction"],
     &["nav", "human", "live"],
-    &["eval"],
+    &["eval", "deploy"],
     &["cli"],
 ];
 
