@@ -17,6 +17,7 @@ mod collect;
 mod common;
 mod config;
 mod demo;
+mod deploy;
 mod eval;
 mod eval_nav;
 mod inspect;
@@ -57,6 +58,9 @@ pub enum Command {
     Collect(collect::Args),
     /// What is in a log or a directory of logs: topics, rates, gaps, time and episodes per scenario.
     Inspect(inspect::Args),
+    /// The runtime next to the robot: live mocap and verbal commands in, goals, velocity commands and joint
+    /// targets out (to the real-time simulator, or a dry run).
+    Deploy(deploy::Args),
     /// Show resolved configs.
     #[command(subcommand)]
     Config(config::ConfigCmd),
@@ -77,6 +81,7 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Config(c) => config::run(c),
         Command::Inspect(a) => inspect::run(a),
         Command::Collect(a) => collect::run(a),
+        Command::Deploy(a) => deploy::run(a),
         Command::Eval(e) => eval::run(e),
         Command::Train(t) => train::run(t),
     }

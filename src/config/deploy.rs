@@ -8,10 +8,62 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DeployConfig {
+    /// Navigation rate, Hz (the paper: 10). Default 10.
+    pub nav_hz: f32,
+    /// Planner and tracker rate, Hz (the tracker was trained at 50). Default 50.
+    pub control_hz: f32,
+    /// Start: from the pose the robot is in, the joints ramp to standing over this long, s. Default 2.
+    pub start_ramp_s: f32,
+    /// ... then it stands this long before the policy drives, s. Default 1.
+    pub start_stand_s: f32,
+    /// The simulated robot's start (`--robot sim`): x, y in the world, m, and heading, rad. Default 0, 0, 0.
+    pub sim_start_xy_m: [f32; 2],
+    pub sim_start_yaw_rad: f32,
+    pub watchdog: WatchdogConfig,
+    pub limits: LimitsConfig,
     /// The state estimator.
     pub estimator: EstimatorConfig,
     /// What the simulated robot's sensors report (`--robot sim`), and how the mocap sees it.
     pub sim_sensors: SimSensorsConfig,
+}
+
+/// What stands or damps the robot (DESIGN "Deploy"): each input's age, the trunk's tilt.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WatchdogConfig {
+    /// The person, rod and obstacles older than this: the robot stands, s. Default 0.2.
+    pub mocap_max_age_s: f32,
+    /// The robot's state older than this: the robot is damped, s. Default 0.02 (one tick late at 50 Hz
+    /// trips it; the real-time simulator reads it every tick).
+    pub state_max_age_s: f32,
+    /// The tracker's output older than this: the robot stands, s. Default 0.04.
+    pub targets_max_age_s: f32,
+    /// The trunk tilted past this: the robot is damped, rad. Default 1.
+    pub max_tilt_rad: f32,
+}
+
+/// Limits on what reaches the robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsConfig {
+    /// Joint targets stay this far inside the URDF limits, rad. Default 0.05.
+    pub joint_margin_rad: f32,
+    /// Forward speed command at most, m/s (the paper: 1). Default 1.
+    pub max_forward_mps: f32,
+    /// Yaw-rate command within +- this, rad/s (the paper: pi/3). Default 1.0472.
+    pub max_yaw_rate_radps: f32,
+}
+
+impl Default for WatchdogConfig {
+    fn default() -> Self {
+        Self { mocap_max_age_s: 0.2, state_max_age_s: 0.02, targets_max_age_s: 0.04, max_tilt_rad: 1.0 }
+    }
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        Self { joint_margin_rad: 0.05, max_forward_mps: 1.0, max_yaw_rate_radps: 1.0472 }
+    }
 }
 
 /// The Kalman filter's noise model and the mocap's latency.
@@ -55,7 +107,18 @@ pub struct SimSensorsConfig {
 
 impl Default for DeployConfig {
     fn default() -> Self {
-        Self { estimator: EstimatorConfig::default(), sim_sensors: SimSensorsConfig::default() }
+        Self {
+            nav_hz: 10.0,
+            control_hz: 50.0,
+            start_ramp_s: 2.0,
+            start_stand_s: 1.0,
+            sim_start_xy_m: [0.0, 0.0],
+            sim_start_yaw_rad: 0.0,
+            watchdog: WatchdogConfig::default(),
+            limits: LimitsConfig::default(),
+            estimator: EstimatorConfig::default(),
+            sim_sensors: SimSensorsConfig::default(),
+        }
     }
 }
 
@@ -91,6 +154,27 @@ impl ConfigFile for DeployConfig {
     const EMBEDDED: &'static str = include_str!("../../configs/deploy.toml");
 
     fn validate(&self) -> Result<(), (String, String)> {
+        in_range("nav_hz", f64::from(self.nav_hz), 0.5, 100.0, "Hz")?;
+        in_range("control_hz", f64::from(self.control_hz), 1.0, 1000.0, "Hz")?;
+        in_range("start_ramp_s", f64::from(self.start_ramp_s), 0.0, 60.0, "seconds")?;
+        in_range("start_stand_s", f64::from(self.start_stand_s), 0.0, 60.0, "seconds")?;
+        for v in self.sim_start_xy_m {
+            in_range("sim_start_xy_m", f64::from(v), -1e4, 1e4, "m")?;
+        }
+        in_range("sim_start_yaw_rad", f64::from(self.sim_start_yaw_rad), -10.0, 10.0, "rad")?;
+        let w = &self.watchdog;
+        for (k, v) in [
+            ("watchdog.mocap_max_age_s", w.mocap_max_age_s),
+            ("watchdog.state_max_age_s", w.state_max_age_s),
+            ("watchdog.targets_max_age_s", w.targets_max_age_s),
+        ] {
+            in_range(k, f64::from(v), 1e-3, 10.0, "seconds")?;
+        }
+        in_range("watchdog.max_tilt_rad", f64::from(w.max_tilt_rad), 0.1, 3.2, "rad")?;
+        let l = &self.limits;
+        in_range("limits.joint_margin_rad", f64::from(l.joint_margin_rad), 0.0, 1.0, "rad")?;
+        in_range("limits.max_forward_mps", f64::from(l.max_forward_mps), 0.0, 5.0, "m/s")?;
+        in_range("limits.max_yaw_rate_radps", f64::from(l.max_yaw_rate_radps), 0.0, 10.0, "rad/s")?;
         let e = &self.estimator;
         in_range("estimator.accel_noise_mps2", f64::from(e.accel_noise_mps2), 1e-4, 100.0, "m/s^2")?;
         in_range("estimator.mocap_noise_m", f64::from(e.mocap_noise_m), 1e-5, 1.0, "m")?;

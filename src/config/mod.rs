@@ -18,7 +18,7 @@ mod sim;
 mod synthetic;
 mod tracker;
 
-pub use deploy::{DeployConfig, EstimatorConfig, SimSensorsConfig};
+pub use deploy::{DeployConfig, EstimatorConfig, LimitsConfig, SimSensorsConfig, WatchdogConfig};
 pub use mocap::{
     BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis, VerbalLimits,
 };

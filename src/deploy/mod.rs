@@ -1,8 +1,11 @@
-//! The runtime next to the robot (DESIGN `deploy/`): the state estimator, the simulated robot seen only
-//! through its sensors, and the estimator's trial against the simulator's truth. (The `lure deploy` loop,
-//! the robots behind one trait and the watchdog build on these.)
+//! The runtime next to the robot (DESIGN `deploy/`): the loop (`runtime`), the state estimator, the robots
+//! behind one trait (the real-time simulator seen only through its sensors, a dry run), safety (the start
+//! sequence, the watchdog, limits), and the estimator's trial against the simulator's truth.
 
 pub mod estimator;
+pub mod robot;
+pub mod runtime;
+pub mod safety;
 pub mod sim_sensors;
 pub mod trial;
 

@@ -168,6 +168,31 @@ pub struct MocapFrameMsg {
     pub received_ns: u64,
 }
 
+/// `/lure/deploy` (`lure deploy` runs): one control period of the runtime.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct DeployTickMsg {
+    /// ramp, settle, drive, hold or damp.
+    pub mode: String,
+    /// The navigation goal in force (world frame), if any.
+    pub goal_m: Option<[f32; 3]>,
+    /// The velocity command sent to the tracker: forward m/s, yaw rate rad/s, stand.
+    pub forward_mps: f32,
+    pub yaw_rate_radps: f32,
+    pub stand: bool,
+    /// The joint targets sent (empty when damped), rad.
+    pub targets_rad: Vec<f32>,
+    /// The estimator's base position (world) and velocity.
+    pub estimate_position_m: [f32; 3],
+    pub estimate_velocity_mps: [f32; 3],
+    /// The true base position, where the robot is simulated.
+    pub true_position_m: Option<[f32; 3]>,
+    /// How late the tick started after its deadline, and its compute time, s.
+    pub late_s: f32,
+    pub compute_s: f32,
+    /// Age of the freshest person frame, s.
+    pub person_age_s: f32,
+}
+
 /// `/lure/markers`: a scenario or episode boundary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct MarkerMsg {

@@ -37,6 +37,8 @@ pub mod topics {
     /// Live sessions only (their channels are added on first use, so other logs do not change).
     pub const MOCAP_FRAME: &str = "/lure/mocap_frame";
     pub const EVENTS: &str = "/lure/events";
+    /// `lure deploy` runs only.
+    pub const DEPLOY: &str = "/lure/deploy";
 }
 
 /// A log problem, naming the file and, where there is one, the topic.

@@ -43,6 +43,7 @@ struct Channels {
     /// Added on first use.
     mocap_frame: Option<u16>,
     events: Option<u16>,
+    deploy: Option<u16>,
 }
 
 /// Writes one session. Call [`LogWriter::finish`] at the end; a dropped writer also finishes the file.
@@ -95,6 +96,7 @@ impl LogWriter {
             verbal_log: channel(&mut mcap, topics::VERBAL_LOG, "foxglove.Log", foxglove::LOG_SCHEMA.as_bytes())?,
             mocap_frame: None,
             events: None,
+            deploy: None,
         };
         let mut w = Self {
             mcap,
@@ -204,6 +206,18 @@ impl LogWriter {
             }
         };
         self.put(id, t_ns, m)
+    }
+
+    /// One control period of `lure deploy` (`/lure/deploy`).
+    pub fn deploy_tick(&mut self, t_s_ns: u64, m: &DeployTickMsg) -> Result<(), LogError> {
+        let id = match self.ch.deploy {
+            Some(id) => id,
+            None => {
+                let id = self.lazy_channel(topics::DEPLOY, "lure.DeployTick", &schema_json::<DeployTickMsg>())?;
+                *self.ch.deploy.insert(id)
+            }
+        };
+        self.put(id, t_s_ns, m)
     }
 
     /// A session event (`/lure/events`, a Foxglove log line): the stream stopped, resumed, a set-up warning.

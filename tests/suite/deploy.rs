@@ -28,3 +28,199 @@ fn the_estimator_tracks_the_true_state_through_a_mocap_dropout() {
     let b = estimator_trial(&setup, &cfg, tracker.as_mut(), &blind).unwrap();
     assert!(b.max_drift_in_dropout_m > r.max_drift_in_dropout_m, "{b:?}");
 }
+
+/// A NatNet server (unicast, 4.1) on loopback playing a synthetic person: the human model's keypoints for
+/// `gesture`, streamed at 120 Hz as Motive's baseline skeleton (y up, global bones) for `stream_for`, then
+/// silent.
+struct Person {
+    port: u16,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Person {
+    fn start(at: lure::geom::Vec3, yaw: f32, gesture: lure::human::Gesture, stream_for: std::time::Duration) -> Self {
+        use lure::mocap::natnet::{self, *};
+        use std::sync::atomic::Ordering;
+        use std::time::{Duration, Instant};
+        let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        socket.set_read_timeout(Some(Duration::from_millis(2))).unwrap();
+        let port = socket.local_addr().unwrap().port();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = stop.clone();
+        let style = lure::human::Style::for_subject("1");
+        let thread = std::thread::spawn(move || {
+            let version = Version::V4_1;
+            let (mut client, mut n, mut next, mut t0) = (None, 0i32, Instant::now(), None::<Instant>);
+            let mut buf = [0u8; 2048];
+            while !flag.load(Ordering::Relaxed) {
+                if let Ok((_, from)) = socket.recv_from(&mut buf) {
+                    let id = u16::from_le_bytes([buf[0], buf[1]]);
+                    if id == CONNECT {
+                        let info = ServerInfo { natnet_version: version, ..ServerInfo::default() };
+                        socket.send_to(&natnet::encode::server_info(&info), from).unwrap();
+                    } else if id == REQUEST_MODELDEF {
+                        socket.send_to(&natnet::encode::modeldef(&super::mocap::model(), version), from).unwrap();
+                        client = Some(from);
+                        t0 = Some(Instant::now());
+                    }
+                }
+                let (Some(c), Some(t0)) = (client, t0) else { continue };
+                if Instant::now() < next || t0.elapsed() > stream_for {
+                    continue;
+                }
+                next += Duration::from_micros(8333);
+                n += 1;
+                let t = t0.elapsed().as_secs_f32();
+                let h = lure::human::keypoints(at, yaw, gesture, t, 1.0, &style);
+                // Ours (x, y, z) is Motive's (x, z, -y).
+                let motive = |p: [f32; 3]| [p[0], p[2], -p[1]];
+                let bones = [
+                    h.pelvis_m,
+                    h.left_shoulder_m,
+                    h.left_elbow_m,
+                    h.left_wrist_m,
+                    h.right_shoulder_m,
+                    h.right_elbow_m,
+                    h.right_wrist_m,
+                ];
+                let body = |id, p: [f32; 3]| RigidBodyData {
+                    id,
+                    position_m: p,
+                    orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
+                    mean_error_m: 0.0005,
+                    tracked: true,
+                };
+                let f = FrameOfData {
+                    frame_number: n,
+                    rigid_bodies: vec![body(2, [0.0, 0.3, 0.0])],
+                    skeletons: vec![SkeletonData {
+                        id: 9,
+                        bones: super::mocap::BONES
+                            .iter()
+                            .zip(bones)
+                            .map(|((_, id, _), p)| body((9 << 16) | id, motive(p)))
+                            .collect(),
+                    }],
+                    timestamp_s: f64::from(t),
+                    ..FrameOfData::default()
+                };
+                socket.send_to(&natnet::encode::frame(&f, version), c).unwrap();
+            }
+        });
+        Self { port, stop, thread: Some(thread) }
+    }
+}
+
+impl Drop for Person {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The `/lure/deploy` messages of a run's log, with their times, s.
+fn ticks(path: &std::path::Path) -> Vec<(f64, lure::log::DeployTickMsg)> {
+    let bytes = std::fs::read(path).unwrap();
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == lure::log::topics::DEPLOY {
+            out.push((m.log_time as f64 * 1e-9, serde_json::from_slice(&m.data).unwrap()));
+        }
+    }
+    out
+}
+
+/// Runs `lure deploy --robot sim` against `server`, saying `command` over UDP at `say_at_s`.
+fn deploy(server: &Person, command: &str, say_at_s: f32, seconds: f32, out: &std::path::Path) -> std::process::Output {
+    let verbal = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args([
+            "deploy",
+            "--robot",
+            "sim",
+            "--mocap",
+            &format!("natnet://127.0.0.1:{}", server.port),
+            "--natnet-mode",
+            "unicast",
+        ])
+        .args([
+            "--verbal",
+            &format!("udp://127.0.0.1:{verbal}"),
+            "--duration",
+            &seconds.to_string(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .current_dir(repo())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs_f32(say_at_s));
+    let talk = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    talk.send_to(format!("{command}\n").as_bytes(), ("127.0.0.1", verbal)).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+/// The synthetic person says "come here" with arms down; `lure deploy --robot sim` (the shipped policy, the
+/// robot seen through its sensors, the estimator in the loop) ramps, stands, then walks the robot to them,
+/// meeting come-here's criterion (within 1 m of the point 0.7 m before the person).
+#[test]
+fn deploy_sim_comes_here_when_told() {
+    let person = lure::geom::Vec3::new(3.5, 0.3, 0.0);
+    let yaw = (-person.y).atan2(-person.x);
+    let server = Person::start(person, yaw, lure::human::Gesture::Neutral, std::time::Duration::MAX);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("come-here.mcap");
+    let o = deploy(&server, "come here", 3.5, 11.0, &out);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    let t = ticks(&out);
+    let modes: Vec<&str> = t.iter().map(|(_, m)| m.mode.as_str()).collect();
+    for m in ["ramp", "settle", "drive"] {
+        assert!(modes.contains(&m), "{m} missing: {err}");
+    }
+    let target = person * ((person.length() - 0.7) / person.length());
+    let last = t.last().unwrap().1.true_position_m.unwrap();
+    let d = (lure::geom::Vec3::new(last[0], last[1], 0.0) - target).length();
+    eprintln!("come here: ended at {last:?}, {d:.2} m from the come-here point {target:?}");
+    assert!(d <= 1.0, "ended at {last:?}, {d:.2} m from the come-here point {target:?}: {err}");
+    // The estimate stayed with the truth.
+    let (_, m) = &t[t.len() / 2];
+    let (e, tr) = (m.estimate_position_m, m.true_position_m.unwrap());
+    assert!(((e[0] - tr[0]).powi(2) + (e[1] - tr[1]).powi(2)).sqrt() < 0.05, "{e:?} vs {tr:?}");
+    // The session reads as one.
+    let s = lure::log::read_session(&out).unwrap();
+    assert_eq!(s.verbal.len(), 1);
+    assert!(s.robot.len() > 300);
+}
+
+/// The mocap stream is cut while the robot walks: within one control period of the person's frames turning
+/// stale (0.2 s), the robot is commanded to stand.
+#[test]
+fn deploy_sim_stands_when_the_stream_is_cut() {
+    let person = lure::geom::Vec3::new(4.0, 0.0, 0.0);
+    let server = Person::start(
+        person,
+        std::f32::consts::PI,
+        lure::human::Gesture::Neutral,
+        std::time::Duration::from_secs_f32(5.5),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cut.mcap");
+    let o = deploy(&server, "come here", 3.5, 8.0, &out);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    let t = ticks(&out);
+    let driving: Vec<&(f64, lure::log::DeployTickMsg)> =
+        t.iter().filter(|(_, m)| m.mode == "drive" && !m.stand).collect();
+    assert!(!driving.is_empty(), "the robot never walked: {err}");
+    let stale = t.iter().find(|(_, m)| m.person_age_s > 0.2).expect("the stream was cut");
+    let held = t.iter().find(|(_, m)| m.mode == "hold" && m.stand).expect("the robot was stood");
+    assert!(held.0 - stale.0 <= 0.1 + 1e-6, "stood {:.3} s after the person went stale", held.0 - stale.0);
+    // No walking command after that.
+    assert!(t.iter().filter(|(at, _)| *at > held.0).all(|(_, m)| m.stand), "walked after the cut");
+}

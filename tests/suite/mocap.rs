@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 const VERSIONS: [Version; 5] = [Version::V3_0, Version::V3_1, Version::V4_0, Version::V4_1, Version([4, 2, 0, 0])];
 
 /// Motive's baseline upper body, bones in the skeleton's id space (1 = Hip).
-const BONES: [(&str, i32, i32); 7] = [
+pub(super) const BONES: [(&str, i32, i32); 7] = [
     ("Hip", 1, 0),
     ("LUArm", 2, 1),
     ("LFArm", 3, 2),
@@ -26,7 +26,7 @@ const BONES: [(&str, i32, i32); 7] = [
     ("RHand", 7, 6),
 ];
 
-fn model() -> ModelDef {
+pub(super) fn model() -> ModelDef {
     let rb = |name: &str, id| RigidBodyDef { name: name.into(), id, parent_id: -1, offset_m: [0.0; 3] };
     ModelDef {
         marker_sets: vec![("all".into(), vec!["m1".into(), "m2".into()])],

@@ -1,0 +1,330 @@
+//! `lure deploy`'s loop (DESIGN "Deploy"): on deadlines, not sleeps, at two rates over the robot's own:
+//! navigation at `nav_hz` (the gesture command from the latest keypoints in the gravity-aligned robot frame,
+//! the cached embedding of the command in force, the obstacle map from the mocap-tracked obstacles, the
+//! estimated state, the command clock -> the policy -> a goal; "stop" stands the robot), planner and tracker
+//! at `control_hz` (the estimated state, the heightmap of the same obstacles -> joint targets), the robot
+//! advanced in real time between. Each stage reads the latest output of the one before; the watchdog
+//! ([`Safety`]) stands or damps the robot on stale inputs, a tilt or a value that is not finite. Every
+//! control period is logged (`/lure/deploy`) beside the session's usual topics.
+
+use super::estimator::{Estimator, LegKinematics};
+use super::robot::{JointCommand, Robot};
+use super::safety::{Health, Mode, Safety};
+use crate::config::{DeployConfig, MocapConfig, PlannerConfig};
+use crate::geom::{Vec3, yaw_frame};
+use crate::interaction::text::CachedEncoder;
+use crate::interaction::verbal::VerbalEvent;
+use crate::locomotion::VelocityTracker;
+use crate::locomotion::planner::{VelocityCommand, plan};
+use crate::locomotion::tracker::TrackerInput;
+use crate::log::*;
+use crate::mocap::{MocapSource, Roles, roles};
+use crate::nav::obs::NavObs;
+use crate::nav::policy::NavPolicy;
+use crate::sim::{RobotState, Setup};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+/// Everything a deployment runs with.
+pub struct Deployment<'a> {
+    pub setup: &'a Setup,
+    pub cfg: &'a DeployConfig,
+    pub planner: &'a PlannerConfig,
+    pub mocap_cfg: &'a MocapConfig,
+    pub policy: &'a NavPolicy,
+    pub encoder: &'a mut CachedEncoder,
+    pub tracker: &'a mut dyn VelocityTracker,
+    pub robot: &'a mut dyn Robot,
+}
+
+/// The live inputs.
+pub struct Inputs<'a> {
+    pub mocap: &'a mut dyn MocapSource,
+    pub verbal: &'a Receiver<VerbalEvent>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default)]
+pub struct Summary {
+    pub control_ticks: u64,
+    pub nav_ticks: u64,
+    pub overruns: u64,
+    pub commands: u64,
+    pub end_ns: u64,
+    pub final_mode: String,
+}
+
+/// Runs until `stop` is set, the duration is over, or the robot is damped after a fault (then a second
+/// passes so the log shows it).
+pub fn run(
+    d: &mut Deployment,
+    inputs: &mut Inputs,
+    writer: &mut LogWriter,
+    stop: &AtomicBool,
+    duration_s: Option<f64>,
+) -> anyhow::Result<Summary> {
+    let cfg = d.cfg;
+    let sim = &d.setup.sim_cfg;
+    let layout = d.policy.meta.layout.clone();
+    let standing: [f32; 12] = d
+        .setup
+        .robot_cfg
+        .default_joint_pos_rad
+        .clone()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("robot.default_joint_pos_rad: expected 12 values"))?;
+    let start = Instant::now();
+    let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
+    let control_dt = Duration::from_secs_f64(1.0 / f64::from(cfg.control_hz));
+    let nav_every = ((cfg.control_hz / cfg.nav_hz).round() as u64).max(1);
+    let deadline_end = duration_s.map(|s| start + Duration::from_secs_f64(s.clamp(0.0, crate::config::MAX_SESSION_S)));
+    // The first reading: where the robot is, for the ramp and the estimator.
+    let first = d.robot.read()?;
+    let mut latest: Option<(Roles, Instant)> = None;
+    // The robot's start pose: its own mocap (sim) or its rigid body in the stream, waited for up to 2 s.
+    let start_pose = if d.robot.own_mocap() {
+        d.robot.advance(0.05, 100)?;
+        let r = d.robot.read()?;
+        r.mocap.last().map(|m| m.world_from_base).or(d.robot.true_pose())
+    } else {
+        let wait = Instant::now() + Duration::from_secs(2);
+        let mut pose = None;
+        while pose.is_none() && Instant::now() < wait {
+            if let Some(f) = inputs.mocap.next_frame(Duration::from_millis(20))? {
+                let r = roles(&f, d.mocap_cfg);
+                pose = r.robot.filter(|(_, tracked)| *tracked).map(|(p, _)| p);
+                latest = Some((r, Instant::now()));
+            }
+        }
+        pose
+    };
+    let Some(start_pose) = start_pose else {
+        anyhow::bail!(
+            "no pose of the robot: its rigid body `{}` is not tracked in the mocap stream",
+            d.mocap_cfg.robot.rigid_body
+        );
+    };
+    let mut est = Estimator::new(&cfg.estimator, LegKinematics::new(d.setup.model.clone()), start_pose);
+    let mut safety = Safety::new(cfg, &d.setup.model, standing, first.proprio.joint_pos_rad, 0.0);
+    d.tracker.reset();
+    let mut summary = Summary::default();
+    let mut next_tick = start;
+    let mut command_in_force: Option<(String, Instant)> = None;
+    let mut goal: Option<Vec3> = None;
+    let mut last_goal_sent: Option<Vec3> = None;
+    let mut last_targets_at = Instant::now();
+    let mut last_state_at = Instant::now();
+    let mut damped_at: Option<Instant> = None;
+    let mut row = Vec::new();
+    let mut logged_obstacles = false;
+    let mut verbal_open = true;
+    while !stop.load(Ordering::Relaxed) && deadline_end.is_none_or(|e| Instant::now() < e) {
+        if damped_at.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
+            break;
+        }
+        // Inputs, until the next deadline.
+        let wait = next_tick.saturating_duration_since(Instant::now());
+        if let Some(f) = inputs.mocap.next_frame(wait.min(Duration::from_millis(5)))? {
+            latest = Some((roles(&f, d.mocap_cfg), Instant::now()));
+        }
+        while verbal_open {
+            match inputs.verbal.try_recv() {
+                Ok(VerbalEvent::Line(at, text)) => {
+                    let t_ns = since(at);
+                    let v = VerbalMsg {
+                        text: text.clone(),
+                        start_ns: t_ns,
+                        end_ns: t_ns,
+                        source: VerbalSource::Typed,
+                        confidence: 1.0,
+                    };
+                    writer.verbal(t_ns, &v)?;
+                    command_in_force = Some((text, at));
+                    summary.commands += 1;
+                }
+                Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => verbal_open = false,
+                Ok(_) => {}
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+            }
+        }
+        let now = Instant::now();
+        if now < next_tick {
+            continue;
+        }
+        // One control period, on its deadline.
+        let late = now - next_tick;
+        next_tick += control_dt;
+        if next_tick < now {
+            summary.overruns += 1;
+            next_tick = now + control_dt;
+        }
+        let t_s = (now - start).as_secs_f64();
+        let t_ns = since(now);
+        let tick_start = Instant::now();
+        // The robot: advanced to now, read.
+        let max_steps = (4.0 * control_dt.as_secs_f64() / f64::from(sim.dt_s)).ceil() as usize;
+        d.robot.advance(t_s, max_steps)?;
+        let reading = d.robot.read()?;
+        last_state_at = Instant::now().max(last_state_at);
+        est.step(control_dt.as_secs_f32(), &reading.proprio);
+        for m in &reading.mocap {
+            est.mocap(&m.world_from_base, (reading.t_s - m.captured_s).max(0.0) as f32);
+        }
+        if !d.robot.own_mocap()
+            && let Some((r, at)) = &latest
+            && let Some((pose, true)) = r.robot
+        {
+            est.mocap(&pose, at.elapsed().as_secs_f32() + cfg.estimator.mocap_latency_s);
+        }
+        let e = est.estimate();
+        let pose = e.world_from_base;
+        let person = latest.as_ref().and_then(|(r, at)| r.human.as_ref().filter(|h| h.tracked).map(|h| (h, *at)));
+        let person_age = person.map_or(f64::INFINITY, |(_, at)| at.elapsed().as_secs_f64());
+        let obstacles: &[ObstacleMsg] = latest.as_ref().map_or(&[], |(r, _)| r.obstacles.as_slice());
+        if !logged_obstacles && latest.is_some() {
+            writer.obstacles(t_ns, &ObstaclesMsg { obstacles: obstacles.to_vec() })?;
+            logged_obstacles = true;
+        }
+        // Navigation, every `nav_every` control periods.
+        if summary.control_ticks % nav_every == 0 {
+            summary.nav_ticks += 1;
+            goal = match &command_in_force {
+                None => None,
+                Some((text, _)) if crate::scene::is_stop(text) => None,
+                Some((text, at)) => {
+                    let emb = d.encoder.embed(Some(text))?;
+                    let map = crate::scene::heightmap::heightmap(obstacles, &sim.obstacle_map, &pose)
+                        .obstacle_map(sim.obstacle_threshold_m);
+                    let obs = NavObs {
+                        human: person.filter(|_| person_age <= f64::from(cfg.watchdog.mocap_max_age_s)).map(|(h, _)| h),
+                        text: &emb,
+                        obstacle_map: &map,
+                        world_from_base: pose,
+                        linvel_world: e.linvel_world,
+                        yaw_rate: e.angvel_world.z,
+                        command_age_s: at.elapsed().as_secs_f32(),
+                        previous_goal_world: last_goal_sent,
+                    };
+                    layout.row(&obs, None, &mut row);
+                    let g = d.policy.predict(&row, 1)?[0];
+                    let g = if g[0].is_finite() && g[1].is_finite() { g } else { [0.0, 0.0] };
+                    Some(yaw_frame(&pose).transform_point(Vec3::new(g[0], g[1], 0.0)))
+                }
+            };
+            last_goal_sent = goal;
+            if let Some((r, _)) = &latest {
+                if let Some(h) = &r.human {
+                    writer.human(
+                        t_ns,
+                        &HumanMsg {
+                            tracked: h.tracked && person_age <= f64::from(cfg.watchdog.mocap_max_age_s),
+                            ..h.clone()
+                        },
+                    )?;
+                }
+                if let Some(rod) = &r.rod {
+                    writer.rod(t_ns, rod)?;
+                }
+            }
+        }
+        // The watchdog, then the joints.
+        let (roll, pitch) = crate::geom::roll_pitch(pose.rotation);
+        let tilt = (roll.cos() * pitch.cos()).clamp(-1.0, 1.0).acos();
+        let health = Health {
+            person_age_s: person_age,
+            state_age_s: last_state_at.elapsed().as_secs_f64(),
+            targets_age_s: last_targets_at.elapsed().as_secs_f64(),
+            tilt_rad: tilt,
+            finite: est.is_finite(),
+        };
+        if let Some(change) = safety.update(t_s, &health) {
+            let level = if matches!(safety.mode, Mode::Damp(_)) {
+                4
+            } else if matches!(safety.mode, Mode::Hold(_)) {
+                3
+            } else {
+                2
+            };
+            writer.event(t_ns, level, "deploy/watchdog", &change)?;
+            if matches!(safety.mode, Mode::Damp(_)) {
+                damped_at = Some(Instant::now());
+                eprintln!("\nwatchdog: {change}");
+            }
+        }
+        let mut command = VelocityCommand { stand: true, ..VelocityCommand::default() };
+        let sent = match &safety.mode {
+            Mode::Damp(_) => JointCommand::Damp,
+            Mode::Ramp { .. } | Mode::Settle { .. } => {
+                JointCommand::Targets(safety.scripted_targets(t_s).unwrap_or(standing))
+            }
+            Mode::Drive | Mode::Hold(_) => {
+                let driving = matches!(safety.mode, Mode::Drive);
+                if let Some(g) = goal.filter(|_| driving) {
+                    command = safety.clamp_command(plan(d.planner, &pose, Vec3::new(g.x, g.y, pose.translation.z)));
+                }
+                let state = RobotState {
+                    world_from_base: pose,
+                    base_linvel_world: e.linvel_world,
+                    base_angvel_world: e.angvel_world,
+                    joint_pos_rad: reading.proprio.joint_pos_rad,
+                    joint_vel_radps: reading.proprio.joint_vel_radps,
+                };
+                let heightmap = crate::scene::heightmap::heightmap(obstacles, &sim.heightmap, &pose);
+                let input = TrackerInput {
+                    state: &state,
+                    command,
+                    heightmap: &heightmap,
+                    foot_contacts: reading.proprio.foot_contacts,
+                    default_joint_pos_rad: &standing,
+                };
+                let t = d.tracker.act(&input);
+                if t.iter().all(|v| v.is_finite()) {
+                    JointCommand::Targets(safety.clamp_targets(&t))
+                } else {
+                    safety.mode = Mode::Damp("the tracker's targets are not finite".into());
+                    JointCommand::Damp
+                }
+            }
+        };
+        d.robot.send(&sent)?;
+        last_targets_at = Instant::now();
+        summary.control_ticks += 1;
+        writer.robot_state(
+            t_ns,
+            &RobotStateMsg {
+                position_m: pose.translation.to_array(),
+                orientation_xyzw: pose.rotation.to_array(),
+                linear_velocity_mps: e.linvel_world.to_array(),
+                angular_velocity_radps: e.angvel_world.to_array(),
+                joint_positions_rad: reading.proprio.joint_pos_rad.to_vec(),
+                joint_velocities_radps: reading.proprio.joint_vel_radps.to_vec(),
+            },
+        )?;
+        writer.deploy_tick(
+            t_ns,
+            &DeployTickMsg {
+                mode: safety.mode.name().into(),
+                goal_m: goal.map(|g| g.to_array()),
+                forward_mps: command.forward_mps,
+                yaw_rate_radps: command.yaw_rate_radps,
+                stand: command.stand,
+                targets_rad: match sent {
+                    JointCommand::Targets(t) => t.to_vec(),
+                    JointCommand::Damp => Vec::new(),
+                },
+                estimate_position_m: pose.translation.to_array(),
+                estimate_velocity_mps: e.linvel_world.to_array(),
+                true_position_m: d.robot.true_pose().map(|p| p.translation.to_array()),
+                late_s: late.as_secs_f32(),
+                compute_s: tick_start.elapsed().as_secs_f32(),
+                person_age_s: person_age.min(1e6) as f32,
+            },
+        )?;
+    }
+    // Whatever ended the run, the robot is left damped.
+    d.robot.send(&JointCommand::Damp)?;
+    summary.end_ns = since(Instant::now());
+    summary.final_mode = safety.mode.name().into();
+    Ok(summary)
+}
