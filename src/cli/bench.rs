@@ -22,6 +22,8 @@ pub enum Bench {
     /// The deploy state estimator against the simulator's true state: velocity and position errors, the
     /// drift during a mocap dropout.
     Estimator(super::bench_estimator::EstimatorArgs),
+    /// The deploy runtime: each stage's latency (p50 / p99 / max) and a mocap datagram's to the joint targets.
+    Deploy(super::bench_deploy::DeployBenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -74,6 +76,7 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
         Bench::Log(a) => log(a),
         Bench::Text(a) => super::bench_text::run(a),
         Bench::Estimator(a) => super::bench_estimator::run(a),
+        Bench::Deploy(a) => super::bench_deploy::run(a),
     }
 }
 

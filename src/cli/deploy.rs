@@ -92,6 +92,11 @@ pub struct Args {
     pub duration: Option<f64>,
 }
 
+/// `--policy FILE|shipped` as a file.
+pub fn policy_path(spec: &str) -> anyhow::Result<PathBuf> {
+    if spec == "shipped" { shipped_policy() } else { Ok(PathBuf::from(spec)) }
+}
+
 /// The shipped navigation policy's file: here, else in the checkout the binary was built from.
 fn shipped_policy() -> anyhow::Result<PathBuf> {
     let rel = "assets/policies/nav.safetensors";
@@ -115,7 +120,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let cfg = config::load::<DeployConfig>(a.deploy_config.as_deref(), &sets.of("deploy"))?.value;
     let mocap_cfg = config::load::<MocapConfig>(a.mocap_config.as_deref(), &sets.of("mocap"))?.value;
     let planner = config::load::<PlannerConfig>(None, &[])?.value;
-    let policy_path = if a.policy == "shipped" { shipped_policy()? } else { PathBuf::from(&a.policy) };
+    let policy_path = policy_path(&a.policy)?;
     let meta = NavPolicy::read_meta(&policy_path)?;
     let policy = NavPolicy::load(&policy_path, &meta.layout)?;
     let mut encoder = CachedEncoder::new(a.encoder.load()?);

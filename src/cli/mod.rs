@@ -11,6 +11,7 @@ macro_rules! outln {
 }
 
 mod bench;
+mod bench_deploy;
 mod bench_estimator;
 mod bench_text;
 mod collect;

@@ -2,6 +2,7 @@
 //! behind one trait (the real-time simulator seen only through its sensors, a dry run), safety (the start
 //! sequence, the watchdog, limits), and the estimator's trial against the simulator's truth.
 
+pub mod bench;
 pub mod estimator;
 pub mod robot;
 pub mod runtime;

@@ -55,6 +55,14 @@ pub struct Summary {
     pub final_mode: String,
 }
 
+/// What the status line counts over its second.
+#[derive(Debug)]
+struct Status {
+    next_at: Instant,
+    frames: u32,
+    worst_compute_s: f32,
+}
+
 /// Runs until `stop` is set, the duration is over, or the robot is damped after a fault (then a second
 /// passes so the log shows it).
 pub fn run(
@@ -119,6 +127,8 @@ pub fn run(
     let mut row = Vec::new();
     let mut logged_obstacles = false;
     let mut verbal_open = true;
+    let mut status = Status { next_at: start + Duration::from_secs(1), frames: 0, worst_compute_s: 0.0 };
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     while !stop.load(Ordering::Relaxed) && deadline_end.is_none_or(|e| Instant::now() < e) {
         if damped_at.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
             break;
@@ -127,6 +137,7 @@ pub fn run(
         let wait = next_tick.saturating_duration_since(Instant::now());
         if let Some(f) = inputs.mocap.next_frame(wait.min(Duration::from_millis(5)))? {
             latest = Some((roles(&f, d.mocap_cfg), Instant::now()));
+            status.frames += 1;
         }
         while verbal_open {
             match inputs.verbal.try_recv() {
@@ -301,6 +312,40 @@ pub fn run(
                 joint_velocities_radps: reading.proprio.joint_vel_radps.to_vec(),
             },
         )?;
+        status.worst_compute_s = status.worst_compute_s.max(tick_start.elapsed().as_secs_f32());
+        if now >= status.next_at {
+            let mocap = inputs.mocap.stats();
+            let line = format!(
+                "{:6.1} s | {} | mocap {} Hz, person {} | last command {} | goal {} | command {:.2} m/s {:+.2} rad/s{} | \
+                 estimate v {:.2} m/s | ticks {} nav {} overruns {} worst {:.1} ms | malformed {} stale {}",
+                t_s,
+                safety.mode.name(),
+                status.frames,
+                if person_age < 0.2 { "tracked" } else { "LOST" },
+                command_in_force
+                    .as_ref()
+                    .map_or("-".to_string(), |(c, at)| format!("\"{c}\" ({:.1} s ago)", at.elapsed().as_secs_f32())),
+                goal.map_or("-".to_string(), |g| format!("({:.2}, {:.2})", g.x, g.y)),
+                command.forward_mps,
+                command.yaw_rate_radps,
+                if command.stand { " stand" } else { "" },
+                e.linvel_world.truncate().length(),
+                summary.control_ticks,
+                summary.nav_ticks,
+                summary.overruns,
+                status.worst_compute_s * 1e3,
+                mocap.malformed,
+                mocap.stale,
+            );
+            if tty {
+                eprint!("\r{line}\x1b[K")
+            } else {
+                eprintln!("{line}")
+            }
+            status.frames = 0;
+            status.worst_compute_s = 0.0;
+            status.next_at += Duration::from_secs(1);
+        }
         writer.deploy_tick(
             t_ns,
             &DeployTickMsg {

@@ -224,3 +224,77 @@ fn deploy_sim_stands_when_the_stream_is_cut() {
     // No walking command after that.
     assert!(t.iter().filter(|(at, _)| *at > held.0).all(|(_, m)| m.stand), "walked after the cut");
 }
+
+/// `--robot dry-run`: no robot; the robot's pose comes from its rigid body in the stream, the loop runs
+/// and logs the joint targets it would send. `--robot go2` is refused with a clear error.
+#[test]
+fn deploy_dry_run_logs_what_it_would_send_and_go2_is_refused() {
+    let server = Person::start(
+        lure::geom::Vec3::new(3.0, 0.0, 0.0),
+        std::f32::consts::PI,
+        lure::human::Gesture::Neutral,
+        std::time::Duration::MAX,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dry.mcap");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args([
+            "deploy",
+            "--robot",
+            "dry-run",
+            "--mocap",
+            &format!("natnet://127.0.0.1:{}", server.port),
+            "--natnet-mode",
+            "unicast",
+        ])
+        .args(["--verbal", "none", "--duration", "3", "--out", out.to_str().unwrap()])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = ticks(&out);
+    assert!(t.len() > 100, "{} ticks", t.len());
+    assert!(t.iter().all(|(_, m)| m.targets_rad.len() == 12 && m.true_position_m.is_none()));
+    // The robot's rigid body (Motive (0, 0.3, 0)) is where the estimate starts and stays.
+    let p = t.last().unwrap().1.estimate_position_m;
+    assert!(p[0].abs() < 0.05 && p[1].abs() < 0.05 && (p[2] - 0.3).abs() < 0.05, "{p:?}");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["deploy", "--robot", "go2:eth0", "--mocap", "natnet://127.0.0.1:9", "--out", out.to_str().unwrap()])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Go2 DDS bridge is not built"));
+}
+
+/// `lure bench deploy --json`: per stage and end to end, p50 / p99 / max in the key names.
+#[test]
+fn bench_deploy_reports_every_stage() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["bench", "deploy", "--ticks", "300", "--json"])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for stage in [
+        "datagram_to_targets",
+        "control_tick",
+        "nav_period",
+        "nav_forward",
+        "tracker_forward",
+        "estimator",
+        "obstacle_map",
+        "gesture_features",
+        "text_embedding_cached",
+        "text_embedding_miss",
+        "planner",
+    ] {
+        for q in ["p50", "p99", "max"] {
+            assert!(
+                v[format!("{stage}_{q}_us")].as_f64().is_some_and(|x| x.is_finite() && x >= 0.0),
+                "{stage}_{q}: {v}"
+            );
+        }
+    }
+}
