@@ -298,3 +298,23 @@ fn bench_deploy_reports_every_stage() {
         }
     }
 }
+
+/// The person points at a spot and says "go there": the robot goes there (go-there's criterion: within 1 m).
+#[test]
+fn deploy_sim_goes_where_pointed() {
+    let spot = lure::geom::Vec3::new(3.0, 1.0, 0.0);
+    let person = lure::geom::Vec3::new(1.2, -1.6, 0.0);
+    // As the demonstrations were given: the person faces the robot and points with the dominant hand.
+    let yaw = (-person.y).atan2(-person.x);
+    let server = Person::start(person, yaw, lure::human::Gesture::Point(spot), std::time::Duration::MAX);
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("go-there.mcap");
+    let o = deploy(&server, "go there", 3.5, 11.0, &out);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    let t = ticks(&out);
+    let last = t.last().unwrap().1.true_position_m.unwrap();
+    let d = (lure::geom::Vec3::new(last[0], last[1], 0.0) - spot).length();
+    eprintln!("go there: ended at {last:?}, {d:.2} m from the spot {spot:?}");
+    assert!(d <= 1.0, "ended at {last:?}, {d:.2} m from the spot {spot:?}");
+}
