@@ -50,7 +50,7 @@ pub struct LimitsConfig {
     pub joint_margin_rad: f32,
     /// Forward speed command at most, m/s (the paper: 1). Default 1.
     pub max_forward_mps: f32,
-    /// Yaw-rate command within +- this, rad/s (the paper: pi/3). Default 1.0472.
+    /// Yaw-rate command within +- this, rad/s (the paper: pi/3). Default pi/3 (1.0471976).
     pub max_yaw_rate_radps: f32,
 }
 
@@ -62,7 +62,7 @@ impl Default for WatchdogConfig {
 
 impl Default for LimitsConfig {
     fn default() -> Self {
-        Self { joint_margin_rad: 0.05, max_forward_mps: 1.0, max_yaw_rate_radps: 1.0472 }
+        Self { joint_margin_rad: 0.05, max_forward_mps: 1.0, max_yaw_rate_radps: std::f32::consts::FRAC_PI_3 }
     }
 }
 

@@ -217,7 +217,7 @@ mod tests {
         let t = s.clamp_targets(&[10.0; NUM_JOINTS]);
         assert!(t.iter().all(|v| *v < 10.0));
         let c = s.clamp_command(VelocityCommand { forward_mps: 3.0, yaw_rate_radps: -5.0, stand: false });
-        assert_eq!((c.forward_mps, c.yaw_rate_radps), (1.0, -1.0472));
+        assert_eq!((c.forward_mps, c.yaw_rate_radps), (1.0, -std::f32::consts::FRAC_PI_3));
     }
 
     #[test]

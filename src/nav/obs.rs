@@ -163,13 +163,15 @@ pub struct Vocabulary<'a> {
     pub paraphrases: &'a Paraphrases,
 }
 
-/// The robot's side of an observation: where it is, how it moves, what obstacles it sees.
+/// The robot's side of an observation: where it is, how it moves, what obstacles it sees, and the goal it
+/// was sent one step before (its memory).
 #[derive(Debug, Clone, Copy)]
 pub struct RobotView<'a> {
     pub world_from_base: Pose,
     pub linvel_world: Vec3,
     pub yaw_rate: f32,
     pub obstacle_map: &'a [u8],
+    pub previous_goal_world: Option<Vec3>,
 }
 
 /// How one robot perceives an episode's interaction, and the builder of its observation rows. With
@@ -206,7 +208,6 @@ impl Perception {
         vocabulary: Vocabulary,
         cue: &Cue,
         robot: RobotView,
-        previous_goal_world: Option<Vec3>,
         rng: &mut Rng,
         out: &mut Vec<f32>,
     ) {
@@ -233,7 +234,7 @@ impl Perception {
             linvel_world: robot.linvel_world,
             yaw_rate: robot.yaw_rate,
             command_age_s: cue.command_age_s,
-            previous_goal_world,
+            previous_goal_world: robot.previous_goal_world,
         };
         let sigma = self.gesture_noise_m;
         let mut noise = || sigma * rng.normal();

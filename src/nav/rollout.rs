@@ -129,6 +129,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
     let mut steps = 0u64;
     let has_tires = ep.obstacles.iter().any(|(o, _)| matches!(o, ObstacleConfig::Tire { .. }));
     let mut done_at: Vec<Option<usize>> = vec![None; n];
+    // Per robot, several arrays at once (pushes, rngs, cueing, done_at): indexed loops.
+    #[allow(clippy::needless_range_loop)]
     for step in 0..limit {
         for i in 0..n {
             trajectories[i].push(lp.world.state(i).world_from_base.translation);

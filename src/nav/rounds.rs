@@ -43,8 +43,9 @@ pub fn demo_rows(rs: &RolloutSetup, scene: &Scene, e: &Episode, augment: bool, r
             linvel_world: Vec3::from_array(st.linear_velocity_mps),
             yaw_rate: st.angular_velocity_radps[2],
             obstacle_map: &map,
+            previous_goal_world: last_goal,
         };
-        perception.observe(rs.layout, rs.vocabulary, cue, view, last_goal, rng, &mut row);
+        perception.observe(rs.layout, rs.vocabulary, cue, view, rng, &mut row);
         let label = tl.expert_label(k, &pose, rs.cfg.max_goal_m, rs.cfg.expert_path_s);
         out.push(&row, label);
         last_goal = Some(crate::geom::yaw_frame(&pose).transform_point(Vec3::new(label[0], label[1], 0.0)));

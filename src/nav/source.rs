@@ -92,9 +92,10 @@ impl<'a> EpisodeRobots<'a> {
                 linvel_world: st.base_linvel_world,
                 yaw_rate: st.base_angvel_world.z,
                 obstacle_map: &map,
+                previous_goal_world: self.last_goal[i],
             };
             let r = &mut self.rngs[i];
-            self.perception[i].observe(self.layout, self.vocabulary, cue, view, self.last_goal[i], r, &mut self.row);
+            self.perception[i].observe(self.layout, self.vocabulary, cue, view, r, &mut self.row);
             self.rows.extend_from_slice(&self.row);
             let label =
                 self.timeline.expert_label(self.cueing[i].index, &pose, self.cfg.max_goal_m, self.cfg.expert_path_s);

@@ -558,12 +558,11 @@ fn extreme_durations_and_rates_are_refused() {
             .unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        let named = args.last().unwrap().trim_start_matches("--").split(['=', '.']).last().unwrap().to_string();
         let key = if args[0] == "--set" {
             args[1].split('=').next().unwrap().rsplit('.').next().unwrap().to_string()
         } else {
             "duration".into()
         };
-        assert!(err.contains(&key) && !err.contains("panicked"), "{args:?} ({named}): {err}");
+        assert!(err.contains(&key) && !err.contains("panicked"), "{args:?}: {err}");
     }
 }
