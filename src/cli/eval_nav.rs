@@ -15,7 +15,8 @@ use std::time::Instant;
 pub struct NavEvalArgs {
     #[command(flatten)]
     pub input: NavInputArgs,
-    /// The policy (from `lure train nav`); `expert` evaluates the local expert itself.
+    /// The policy (from `lure train nav`), `shipped` (assets/policies/nav.safetensors), or `expert` (the local
+    /// expert itself).
     #[arg(long, value_name = "FILE")]
     pub policy: PathBuf,
     /// Robots per episode and scale [default: the config's eval_robots, 20]; the first is nominal, the
@@ -41,12 +42,13 @@ pub struct NavEvalArgs {
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     let mut ctx = a.input.load()?;
     let expert = a.policy.as_os_str() == "expert";
+    let policy_file = if expert { a.policy.clone() } else { super::deploy::policy_path(&a.policy.to_string_lossy())? };
     let policy = if expert {
         None
     } else {
         // The robot-state inputs are the policy's own (the config's need not match them); the encoder and
         // the map must be this data's and config's.
-        let p = NavPolicy::load_with_own_state_inputs(&a.policy, &ctx.layout)?;
+        let p = NavPolicy::load_with_own_state_inputs(&policy_file, &ctx.layout)?;
         ctx.layout = p.meta.layout.clone();
         Some(p)
     };
@@ -66,7 +68,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         let scenarios = evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, plots.as_deref())?;
         let (paper, with_stop) = averages(&scenarios);
         reports.push(NavReport {
-            policy: a.policy.display().to_string(),
+            policy: policy_file.display().to_string(),
             method: method.clone(),
             split: split_name.into(),
             episodes: eps.iter().filter(|(_, e, _)| selected(&a.scenario, e.scenario)).count(),

@@ -15,7 +15,8 @@ use crate::locomotion::planner::{VelocityCommand, plan};
 use crate::locomotion::rollout::DECIMATION;
 use crate::locomotion::tracker::TrackerInput;
 use crate::log::{ObstacleMsg, ObstaclesMsg};
-use crate::mocap::natnet::{self, FrameOfData, RigidBodyData, SkeletonData};
+use crate::mocap::natnet;
+use crate::mocap::server::Scene;
 use crate::nav::obs::NavObs;
 use crate::nav::policy::NavPolicy;
 use crate::sim::{PhysicalParams, RobotState, Setup, SimWorld};
@@ -75,7 +76,15 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
     let layout = b.policy.meta.layout.clone();
     let style = crate::human::Style::for_subject("1");
     let mocap_cfg = MocapConfig::default();
-    let mapper = crate::mocap::Mapper::new(&person_model(), &mocap_cfg);
+    let mut streamed = crate::human::NatNetPerson {
+        position: Vec3::new(3.5, 0.2, 0.0),
+        yaw: std::f32::consts::PI,
+        gesture: crate::human::Gesture::Point(Vec3::new(2.0, 1.0, 0.0)),
+        style: crate::human::Style::for_subject("1"),
+        stream_s: f32::MAX,
+        robot_at: Vec3::ZERO,
+    };
+    let mapper = crate::mocap::Mapper::new(&streamed.model(), &mocap_cfg);
     let nav_every = ((b.cfg.control_hz / b.cfg.nav_hz).round() as usize).max(1);
     let texts = ["come here", "go there", "jump over", "stop"];
     for t in texts {
@@ -99,16 +108,10 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
             sensors.after_physics_step(&world, 0);
         }
         let t_s = world.time_s() as f32;
-        let person = crate::human::keypoints(
-            Vec3::new(3.5, 0.2, 0.0),
-            std::f32::consts::PI,
-            crate::human::Gesture::Point(Vec3::new(2.0, 1.0, 0.0)),
-            t_s,
-            1.0,
-            &style,
-        );
+        let person = crate::human::keypoints(streamed.position, streamed.yaw, streamed.gesture, t_s, 1.0, &style);
         // The datagram as Motive sends it, then decoded and mapped: the start of the end-to-end path.
-        let datagram = natnet::encode::frame(&person_frame(k as i32 + 1, t_s, &person), natnet::Version::V4_1);
+        let sent = streamed.frame(k as i32 + 1, t_s).ok_or_else(|| anyhow::anyhow!("the bench's person stopped"))?;
+        let datagram = natnet::encode::frame(&sent, natnet::Version::V4_1);
         let t0 = Instant::now();
         let frame = time(s.entry("natnet_decode").or_default(), || natnet::decode(&datagram, natnet::Version::V4_1))?;
         let natnet::Packet::Frame(frame) = frame else { anyhow::bail!("the bench's datagram is not a frame") };
@@ -193,65 +196,4 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
     out.insert("ticks".into(), ticks as f64);
     out.insert("text_embedding_misses".into(), miss as f64);
     Ok(out)
-}
-
-/// The Motive model the bench's person is streamed in (the baseline skeleton's arm bones and hip).
-fn person_model() -> natnet::ModelDef {
-    let bones = [
-        ("Hip", 1, 0),
-        ("LUArm", 2, 1),
-        ("LFArm", 3, 2),
-        ("LHand", 4, 3),
-        ("RUArm", 5, 1),
-        ("RFArm", 6, 5),
-        ("RHand", 7, 6),
-    ];
-    natnet::ModelDef {
-        skeletons: vec![natnet::SkeletonDef {
-            name: "Skeleton".into(),
-            id: 1,
-            bones: bones
-                .iter()
-                .map(|(n, id, p)| natnet::RigidBodyDef {
-                    name: n.to_string(),
-                    id: *id,
-                    parent_id: *p,
-                    offset_m: [0.0; 3],
-                })
-                .collect(),
-        }],
-        ..natnet::ModelDef::default()
-    }
-}
-
-fn person_frame(n: i32, t: f32, h: &crate::log::HumanMsg) -> FrameOfData {
-    let motive = |p: [f32; 3]| [p[0], p[2], -p[1]];
-    let bones = [
-        h.pelvis_m,
-        h.left_shoulder_m,
-        h.left_elbow_m,
-        h.left_wrist_m,
-        h.right_shoulder_m,
-        h.right_elbow_m,
-        h.right_wrist_m,
-    ];
-    FrameOfData {
-        frame_number: n,
-        skeletons: vec![SkeletonData {
-            id: 1,
-            bones: bones
-                .iter()
-                .enumerate()
-                .map(|(i, p)| RigidBodyData {
-                    id: (1 << 16) | (i as i32 + 1),
-                    position_m: motive(*p),
-                    orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-                    mean_error_m: 0.0005,
-                    tracked: true,
-                })
-                .collect(),
-        }],
-        timestamp_s: f64::from(t),
-        ..FrameOfData::default()
-    }
 }

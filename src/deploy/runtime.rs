@@ -142,15 +142,7 @@ pub fn run(
         while verbal_open {
             match inputs.verbal.try_recv() {
                 Ok(VerbalEvent::Line(at, text)) => {
-                    let t_ns = since(at);
-                    let v = VerbalMsg {
-                        text: text.clone(),
-                        start_ns: t_ns,
-                        end_ns: t_ns,
-                        source: VerbalSource::Typed,
-                        confidence: 1.0,
-                    };
-                    writer.verbal(t_ns, &v)?;
+                    crate::live::log_typed(writer, since(at), &text)?;
                     command_in_force = Some((text, at));
                     summary.commands += 1;
                 }

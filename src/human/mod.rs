@@ -4,9 +4,11 @@
 //! the tracker, exactly as in a real session. Recorded at 10 Hz in the live sessions' schema.
 
 pub mod body;
+pub mod natnet_person;
 mod script;
 
 pub use body::{Gesture, keypoints};
+pub use natnet_person::NatNetPerson;
 pub use script::{EpisodeReport, EpisodeSetup, record_episode};
 
 use crate::config::RodLead;

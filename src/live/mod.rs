@@ -137,15 +137,7 @@ pub fn run_session(
         while verbal_open {
             match verbal.try_recv() {
                 Ok(VerbalEvent::Line(at, text)) => {
-                    let t_ns = since(at);
-                    let v = VerbalMsg {
-                        text: text.clone(),
-                        start_ns: t_ns,
-                        end_ns: t_ns,
-                        source: VerbalSource::Typed,
-                        confidence: 1.0,
-                    };
-                    writer.verbal(t_ns, &v)?;
+                    log_typed(writer, since(at), &text)?;
                     status.last_command = Some((at, text));
                 }
                 Ok(VerbalEvent::Malformed) => status.verbal_malformed += 1,
@@ -267,6 +259,18 @@ pub fn run_session(
         }
     }
     Ok(since(Instant::now()))
+}
+
+/// A typed (or UDP) verbal command, logged at `t_ns` (when it arrived).
+pub fn log_typed(writer: &mut LogWriter, t_ns: u64, text: &str) -> Result<(), LogError> {
+    let v = VerbalMsg {
+        text: text.to_string(),
+        start_ns: t_ns,
+        end_ns: t_ns,
+        source: VerbalSource::Typed,
+        confidence: 1.0,
+    };
+    writer.verbal(t_ns, &v)
 }
 
 /// Whether any obstacle moved more than `tol_m` (or turned 5 deg), or the set changed.

@@ -4,6 +4,7 @@
 
 pub mod client;
 pub mod natnet;
+pub mod server;
 pub mod sync;
 
 use crate::config::{BoneCoordinates, MocapConfig, ObstacleConfig, ObstacleShape, UpAxis};

@@ -29,95 +29,25 @@ fn the_estimator_tracks_the_true_state_through_a_mocap_dropout() {
     assert!(b.max_drift_in_dropout_m > r.max_drift_in_dropout_m, "{b:?}");
 }
 
-/// A NatNet server (unicast, 4.1) on loopback playing a synthetic person: the human model's keypoints for
-/// `gesture`, streamed at 120 Hz as Motive's baseline skeleton (y up, global bones) for `stream_for`, then
-/// silent.
-struct Person {
-    port: u16,
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
+/// The project's NatNet server playing a synthetic person (subject 1's style) for `stream_for`, the robot's
+/// rigid body at Motive (0, 0.3, 0), i.e. ours (0, 0, 0.3).
+struct Person(lure::mocap::server::Server);
 
 impl Person {
     fn start(at: lure::geom::Vec3, yaw: f32, gesture: lure::human::Gesture, stream_for: std::time::Duration) -> Self {
-        use lure::mocap::natnet::{self, *};
-        use std::sync::atomic::Ordering;
-        use std::time::{Duration, Instant};
-        let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
-        socket.set_read_timeout(Some(Duration::from_millis(2))).unwrap();
-        let port = socket.local_addr().unwrap().port();
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let flag = stop.clone();
-        let style = lure::human::Style::for_subject("1");
-        let thread = std::thread::spawn(move || {
-            let version = Version::V4_1;
-            let (mut client, mut n, mut next, mut t0) = (None, 0i32, Instant::now(), None::<Instant>);
-            let mut buf = [0u8; 2048];
-            while !flag.load(Ordering::Relaxed) {
-                if let Ok((_, from)) = socket.recv_from(&mut buf) {
-                    let id = u16::from_le_bytes([buf[0], buf[1]]);
-                    if id == CONNECT {
-                        let info = ServerInfo { natnet_version: version, ..ServerInfo::default() };
-                        socket.send_to(&natnet::encode::server_info(&info), from).unwrap();
-                    } else if id == REQUEST_MODELDEF {
-                        socket.send_to(&natnet::encode::modeldef(&super::mocap::model(), version), from).unwrap();
-                        client = Some(from);
-                        t0 = Some(Instant::now());
-                    }
-                }
-                let (Some(c), Some(t0)) = (client, t0) else { continue };
-                if Instant::now() < next || t0.elapsed() > stream_for {
-                    continue;
-                }
-                next += Duration::from_micros(8333);
-                n += 1;
-                let t = t0.elapsed().as_secs_f32();
-                let h = lure::human::keypoints(at, yaw, gesture, t, 1.0, &style);
-                // Ours (x, y, z) is Motive's (x, z, -y).
-                let motive = |p: [f32; 3]| [p[0], p[2], -p[1]];
-                let bones = [
-                    h.pelvis_m,
-                    h.left_shoulder_m,
-                    h.left_elbow_m,
-                    h.left_wrist_m,
-                    h.right_shoulder_m,
-                    h.right_elbow_m,
-                    h.right_wrist_m,
-                ];
-                let body = |id, p: [f32; 3]| RigidBodyData {
-                    id,
-                    position_m: p,
-                    orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
-                    mean_error_m: 0.0005,
-                    tracked: true,
-                };
-                let f = FrameOfData {
-                    frame_number: n,
-                    rigid_bodies: vec![body(2, [0.0, 0.3, 0.0])],
-                    skeletons: vec![SkeletonData {
-                        id: 9,
-                        bones: super::mocap::BONES
-                            .iter()
-                            .zip(bones)
-                            .map(|((_, id, _), p)| body((9 << 16) | id, motive(p)))
-                            .collect(),
-                    }],
-                    timestamp_s: f64::from(t),
-                    ..FrameOfData::default()
-                };
-                socket.send_to(&natnet::encode::frame(&f, version), c).unwrap();
-            }
-        });
-        Self { port, stop, thread: Some(thread) }
+        let person = lure::human::NatNetPerson {
+            position: at,
+            yaw,
+            gesture,
+            style: lure::human::Style::for_subject("1"),
+            stream_s: stream_for.as_secs_f32().min(1e6),
+            robot_at: lure::geom::Vec3::new(0.0, 0.0, 0.3),
+        };
+        Self(lure::mocap::server::Server::start(person, 120.0, lure::mocap::natnet::Version::V4_1).unwrap())
     }
-}
 
-impl Drop for Person {
-    fn drop(&mut self) {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+    fn url(&self) -> String {
+        self.0.url()
     }
 }
 
@@ -138,15 +68,7 @@ fn ticks(path: &std::path::Path) -> Vec<(f64, lure::log::DeployTickMsg)> {
 fn deploy(server: &Person, command: &str, say_at_s: f32, seconds: f32, out: &std::path::Path) -> std::process::Output {
     let verbal = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args([
-            "deploy",
-            "--robot",
-            "sim",
-            "--mocap",
-            &format!("natnet://127.0.0.1:{}", server.port),
-            "--natnet-mode",
-            "unicast",
-        ])
+        .args(["deploy", "--robot", "sim", "--mocap", &server.url(), "--natnet-mode", "unicast"])
         .args([
             "--verbal",
             &format!("udp://127.0.0.1:{verbal}"),
@@ -207,11 +129,11 @@ fn deploy_sim_stands_when_the_stream_is_cut() {
         person,
         std::f32::consts::PI,
         lure::human::Gesture::Neutral,
-        std::time::Duration::from_secs_f32(5.5),
+        std::time::Duration::from_secs_f32(7.5),
     );
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cut.mcap");
-    let o = deploy(&server, "come here", 3.5, 8.0, &out);
+    let o = deploy(&server, "come here", 3.5, 10.0, &out);
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{err}");
     let t = ticks(&out);
@@ -238,15 +160,7 @@ fn deploy_dry_run_logs_what_it_would_send_and_go2_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("dry.mcap");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args([
-            "deploy",
-            "--robot",
-            "dry-run",
-            "--mocap",
-            &format!("natnet://127.0.0.1:{}", server.port),
-            "--natnet-mode",
-            "unicast",
-        ])
+        .args(["deploy", "--robot", "dry-run", "--mocap", &server.url(), "--natnet-mode", "unicast"])
         .args(["--verbal", "none", "--duration", "3", "--out", out.to_str().unwrap()])
         .current_dir(repo())
         .output()
