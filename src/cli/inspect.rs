@@ -95,7 +95,15 @@ fn session_json(s: &Session, episodes: usize) -> serde_json::Value {
 fn print_session(s: &Session, episodes: usize) -> std::io::Result<()> {
     let (a, b) = s.span_ns();
     // Episodes are split at verbal commands: a session in which nobody spoke has none.
-    let why = if episodes == 0 && s.verbal.is_empty() { " (no verbal commands)" } else { "" };
+    let why = if episodes > 0 {
+        ""
+    } else if s.info.scenarios.is_empty() && s.markers.is_empty() {
+        " (no scenario: a run, not a demonstration)"
+    } else if s.verbal.is_empty() {
+        " (no verbal commands)"
+    } else {
+        ""
+    };
     outln!(
         "{}: subject {}, {:?}, {:.1} s, {} episodes{why}, schema v{}",
         s.path.display(),

@@ -42,7 +42,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// The whole pipeline at small scale: synthetic sessions, BC / GAIL / DAgger / LURE training, evaluation, report.
+    /// The whole pipeline at small scale: synthetic sessions, BC / GAIL / DAgger / LURE training, evaluation, report;
+    /// the shipped policy beside them, and a live `deploy --robot sim` run.
     Demo(demo::Args),
     /// Run a scene headless with a scripted stand-then-trot pattern and print a summary (checks a URDF).
     Sim(sim::Args),

@@ -97,6 +97,12 @@ pub fn reconstruct(session: &Session) -> anyhow::Result<Scene> {
         obstacles: obstacles.iter().map(|o| o.shape.clone()).collect(),
         ..SceneConfig::default()
     };
+    // A session that names no scenario at all (a `lure deploy` run) is not a demonstration: no episodes.
+    let demonstrates =
+        !session.info.scenarios.is_empty() || session.markers.iter().any(|(_, m)| m.kind == MarkerKind::ScenarioStart);
+    if !demonstrates {
+        return Ok(Scene { subject: session.info.subject.clone(), terrain, obstacles, episodes: Vec::new() });
+    }
     let mut cuts = vec![first];
     cuts.extend(session.verbal.iter().filter(|(_, v)| is_stop(&v.text)).map(|(t, _)| *t));
     cuts.push(last);

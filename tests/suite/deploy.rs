@@ -114,10 +114,16 @@ fn deploy_sim_comes_here_when_told() {
     let (_, m) = &t[t.len() / 2];
     let (e, tr) = (m.estimate_position_m, m.true_position_m.unwrap());
     assert!(((e[0] - tr[0]).powi(2) + (e[1] - tr[1]).powi(2)).sqrt() < 0.05, "{e:?} vs {tr:?}");
-    // The session reads as one.
+    // The session reads as one, and `lure inspect` lists it (a run, not a demonstration: no episodes).
     let s = lure::log::read_session(&out).unwrap();
     assert_eq!(s.verbal.len(), 1);
     assert!(s.robot.len() > 300);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["inspect", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("a run, not a demonstration"));
 }
 
 /// The mocap stream is cut while the robot walks: within one control period of the person's frames turning
