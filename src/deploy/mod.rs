@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod estimator;
+pub mod go2;
 pub mod robot;
 pub mod runtime;
 pub mod safety;

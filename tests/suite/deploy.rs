@@ -238,3 +238,43 @@ fn deploy_sim_goes_where_pointed() {
     eprintln!("go there: ended at {last:?}, {d:.2} m from the spot {spot:?}");
     assert!(d <= 1.0, "ended at {last:?}, {d:.2} m from the spot {spot:?}");
 }
+
+/// The Go2's LowCmd as lure packs it, checked by Unitree's own SDK (PyPI `unitree-sdk2`, which `.ci/run`
+/// installs): its pack format reads the bytes, its CRC routine gives lure's CRC.
+#[test]
+fn go2_low_cmd_bytes_and_crc_match_unitree_s_sdk() {
+    use lure::deploy::go2::LowCmd;
+    let mut lines = String::new();
+    for k in 0..20 {
+        let targets: [f32; 12] = std::array::from_fn(|i| 0.05 * (i as f32) - 0.3 * k as f32);
+        let c =
+            if k % 5 == 4 { LowCmd::damping(1.0) } else { LowCmd::from_targets(&targets, 40.0, 1.0 + k as f32 * 0.1) };
+        lines.push_str(&c.to_bytes().iter().map(|b| format!("{b:02x}")).collect::<String>());
+        lines.push('\n');
+    }
+    let mut child = match std::process::Command::new("python3")
+        .arg(repo().join("tests/interop/unitree_crc.py"))
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+    {
+        Ok(c) => c,
+        Err(e) => {
+            assert!(std::env::var_os("LURE_REQUIRE_UNITREE_SDK").is_none(), "python3: {e}");
+            return;
+        }
+    };
+    use std::io::Write;
+    child.stdin.take().unwrap().write_all(lines.as_bytes()).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    if o.status.code() == Some(3) {
+        assert!(std::env::var_os("LURE_REQUIRE_UNITREE_SDK").is_none(), "the SDK is required here: {out}");
+        eprintln!("skipped: {out}");
+        return;
+    }
+    assert!(o.status.success(), "{out}");
+    let verdicts: Vec<&str> = out.lines().collect();
+    assert_eq!(verdicts.len(), 20, "{out}");
+    assert!(verdicts.iter().all(|v| *v == "ok"), "{out}");
+}
