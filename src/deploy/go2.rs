@@ -1,9 +1,12 @@
 //! The Unitree Go2's low-level messages, as its SDK lays them out: `unitree_go::msg::dds_::LowCmd_` (812
 //! bytes as the C struct, 4-byte aligned, little-endian) with the CRC32 the robot checks on every command,
-//! and the joint order (the robot's legs FR, FL, RR, RL; ours FL, FR, RL, RR). The DDS transport
-//! (`rt/lowcmd`, `rt/lowstate`) that would carry them is not built yet: this is the layout it will send.
+//! `LowState_` (1180 bytes) read into the estimator's inputs, and the joint order (the robot's legs FR, FL,
+//! RR, RL; ours FL, FR, RL, RR). The DDS transport (`rt/lowcmd`, `rt/lowstate`) that would carry them is not
+//! built yet: this is the layout it will send and read.
 
-use crate::sim::NUM_JOINTS;
+use super::estimator::Proprioception;
+use crate::geom::Vec3;
+use crate::sim::{NUM_FEET, NUM_JOINTS};
 
 /// Motors in a LowCmd (the Go2 uses the first 12).
 pub const MOTORS: usize = 20;
@@ -80,6 +83,88 @@ impl LowCmd {
         let crc = crc32_core(&words(&b[..LOW_CMD_BYTES - 4]));
         b[LOW_CMD_BYTES - 4..].copy_from_slice(&crc.to_le_bytes());
         b
+    }
+}
+
+/// The packed `LowState_`'s size, bytes.
+pub const LOW_STATE_BYTES: usize = 1180;
+/// Our foot `k` (FL, FR, RL, RR) is the robot's foot `TO_FOOT[k]` (FR, FL, RR, RL).
+pub const TO_FOOT: [usize; NUM_FEET] = [1, 0, 3, 2];
+
+/// Why a LowState was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Go2Error {
+    #[error("LowState: {0} bytes, expected {LOW_STATE_BYTES}")]
+    Size(usize),
+    #[error("LowState: CRC {found:#010x}, computed {computed:#010x}")]
+    Crc { found: u32, computed: u32 },
+}
+
+/// What lure reads of the robot's low-level state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LowState {
+    /// The IMU's orientation, w, x, y, z.
+    pub quaternion_wxyz: [f32; 4],
+    pub gyroscope_radps: [f32; 3],
+    pub accelerometer_mps2: [f32; 3],
+    /// Per motor (the robot's order): position and velocity.
+    pub q: [f32; MOTORS],
+    pub dq: [f32; MOTORS],
+    /// The foot force sensors (the robot's order), raw.
+    pub foot_force: [i16; NUM_FEET],
+    pub tick: u32,
+}
+
+fn f32_at(b: &[u8], at: usize) -> f32 {
+    f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+}
+
+impl LowState {
+    /// Reads the packed struct, its CRC checked.
+    pub fn from_bytes(b: &[u8]) -> Result<Self, Go2Error> {
+        if b.len() != LOW_STATE_BYTES {
+            return Err(Go2Error::Size(b.len()));
+        }
+        let found = u32::from_le_bytes([b[1176], b[1177], b[1178], b[1179]]);
+        let computed = crc32_core(&words(&b[..LOW_STATE_BYTES - 4]));
+        if found != computed {
+            return Err(Go2Error::Crc { found, computed });
+        }
+        // head (4), sn and version (16), bandwidth and padding (4), then the IMU at 24.
+        let imu = |k: usize| f32_at(b, 24 + 4 * k);
+        let (mut q, mut dq) = ([0.0; MOTORS], [0.0; MOTORS]);
+        for m in 0..MOTORS {
+            // The IMU's 13 floats and its temperature with padding end at 80; 48 bytes a motor.
+            let at = 80 + 48 * m;
+            q[m] = f32_at(b, at + 4);
+            dq[m] = f32_at(b, at + 8);
+        }
+        // The battery's 44 bytes end at 1084: the foot forces, their estimates, the tick.
+        let foot_force = std::array::from_fn(|k| i16::from_le_bytes([b[1084 + 2 * k], b[1085 + 2 * k]]));
+        let tick = u32::from_le_bytes([b[1100], b[1101], b[1102], b[1103]]);
+        Ok(Self {
+            quaternion_wxyz: std::array::from_fn(imu),
+            gyroscope_radps: [imu(4), imu(5), imu(6)],
+            accelerometer_mps2: [imu(7), imu(8), imu(9)],
+            q,
+            dq,
+            foot_force,
+            tick,
+        })
+    }
+
+    /// The estimator's inputs in our joint and foot order: a foot is in contact when its force sensor reads
+    /// more than `contact_threshold`.
+    pub fn proprioception(&self, contact_threshold: i16) -> Proprioception {
+        let [gx, gy, gz] = self.gyroscope_radps;
+        let [ax, ay, az] = self.accelerometer_mps2;
+        Proprioception {
+            gyro_radps: Vec3::new(gx, gy, gz),
+            accel_mps2: Vec3::new(ax, ay, az),
+            joint_pos_rad: std::array::from_fn(|i| self.q[TO_MOTOR[i]]),
+            joint_vel_radps: std::array::from_fn(|i| self.dq[TO_MOTOR[i]]),
+            foot_contacts: std::array::from_fn(|k| self.foot_force[TO_FOOT[k]] > contact_threshold),
+        }
     }
 }
 

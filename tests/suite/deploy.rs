@@ -278,3 +278,46 @@ fn go2_low_cmd_bytes_and_crc_match_unitree_s_sdk() {
     assert_eq!(verdicts.len(), 20, "{out}");
     assert!(verdicts.iter().all(|v| *v == "ok"), "{out}");
 }
+
+/// A LowState packed by Unitree's SDK (its format, its CRC) reads back in lure with the values it holds, in our
+/// joint and foot order; a damaged one is refused.
+#[test]
+fn go2_low_state_packed_by_unitree_s_sdk_reads_back() {
+    let o = match std::process::Command::new("python3")
+        .arg(repo().join("tests/interop/unitree_crc.py"))
+        .arg("lowstate")
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => {
+            assert!(std::env::var_os("LURE_REQUIRE_UNITREE_SDK").is_none(), "python3: {e}");
+            return;
+        }
+    };
+    if o.status.code() == Some(3) {
+        assert!(std::env::var_os("LURE_REQUIRE_UNITREE_SDK").is_none(), "the SDK is required here");
+        return;
+    }
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let hex = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    let bytes: Vec<u8> = (0..hex.len()).step_by(2).map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap()).collect();
+    let s = lure::deploy::go2::LowState::from_bytes(&bytes).unwrap();
+    assert_eq!(s.tick, 777);
+    assert_eq!(s.foot_force, [10, 40, 60, 5]);
+    assert!((s.accelerometer_mps2[2] - 9.81).abs() < 1e-6 && (s.gyroscope_radps[1] - 0.2).abs() < 1e-6);
+    assert_eq!(s.quaternion_wxyz, [1.0, 0.0, 0.0, 0.0]);
+    let p = s.proprioception(20);
+    // Our FL hip is the robot's motor 3 (q 0.03); our RR calf its motor 8 (q 0.08).
+    assert!(
+        (p.joint_pos_rad[0] - 0.03).abs() < 1e-6 && (p.joint_pos_rad[11] - 0.08).abs() < 1e-6,
+        "{:?}",
+        p.joint_pos_rad
+    );
+    assert!((p.joint_vel_radps[0] + 0.06).abs() < 1e-6);
+    // Feet FR 10, FL 40, RR 60, RL 5 over 20: ours FL, FR, RL, RR.
+    assert_eq!(p.foot_contacts, [true, false, false, true]);
+    let mut bad = bytes.clone();
+    bad[100] ^= 1;
+    assert!(matches!(lure::deploy::go2::LowState::from_bytes(&bad), Err(lure::deploy::go2::Go2Error::Crc { .. })));
+    assert!(lure::deploy::go2::LowState::from_bytes(&bytes[..100]).is_err());
+}
