@@ -101,6 +101,8 @@ pub struct SimSensorsConfig {
     pub gyro_noise_radps: f32,
     /// Accelerometer noise, m/s^2. Default 0.1.
     pub accel_noise_mps2: f32,
+    /// Accelerometer bias in the base frame, m/s^2 (a real IMU's; the estimator does not model it). Default 0.
+    pub accel_bias_mps2: [f32; 3],
     /// Joint encoder noise, rad. Default 0.001.
     pub encoder_noise_rad: f32,
 }
@@ -143,6 +145,7 @@ impl Default for SimSensorsConfig {
             mocap_noise_m: 0.001,
             gyro_noise_radps: 0.01,
             accel_noise_mps2: 0.1,
+            accel_bias_mps2: [0.0; 3],
             encoder_noise_rad: 0.001,
         }
     }
@@ -194,6 +197,9 @@ impl ConfigFile for DeployConfig {
         in_range("sim_sensors.gyro_noise_radps", f64::from(s.gyro_noise_radps), 0.0, 10.0, "rad/s")?;
         in_range("sim_sensors.accel_noise_mps2", f64::from(s.accel_noise_mps2), 0.0, 100.0, "m/s^2")?;
         in_range("sim_sensors.encoder_noise_rad", f64::from(s.encoder_noise_rad), 0.0, 1.0, "rad")?;
+        for b in s.accel_bias_mps2 {
+            in_range("sim_sensors.accel_bias_mps2", f64::from(b), -10.0, 10.0, "m/s^2")?;
+        }
         Ok(())
     }
 }

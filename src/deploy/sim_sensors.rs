@@ -86,7 +86,9 @@ impl SimSensors {
         let mut noisy =
             |v: Vec3, s: f32| v + Vec3::new(s * self.rng.normal(), s * self.rng.normal(), s * self.rng.normal());
         let gyro = noisy(to_base * st.base_angvel_world, self.cfg.gyro_noise_radps);
-        let accel = noisy(to_base * (accel_world + Vec3::new(0.0, 0.0, 9.81)), self.cfg.accel_noise_mps2);
+        let [bx, by, bz] = self.cfg.accel_bias_mps2;
+        let accel = noisy(to_base * (accel_world + Vec3::new(0.0, 0.0, 9.81)), self.cfg.accel_noise_mps2)
+            + Vec3::new(bx, by, bz);
         let mut joint_pos_rad = st.joint_pos_rad;
         for q in &mut joint_pos_rad {
             *q += self.cfg.encoder_noise_rad * self.rng.normal();
