@@ -39,7 +39,7 @@ pub fn run(a: DeployBenchArgs) -> anyhow::Result<ExitCode> {
     let setup = a.setup.load(&sets)?;
     let cfg = config::load::<DeployConfig>(a.config.as_deref(), &sets.of("deploy"))?.value;
     let planner = config::load::<PlannerConfig>(None, &[])?.value;
-    let path = super::deploy::policy_path(&a.policy)?;
+    let path = crate::nav::policy::policy_file(&a.policy)?;
     let meta = NavPolicy::read_meta(&path)?;
     let policy = NavPolicy::load(&path, &meta.layout)?;
     let mut encoder = CachedEncoder::new(a.encoder.load()?);

@@ -64,7 +64,7 @@ pub fn run(a: EstimatorArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     outln!(
-        "{:>8} {:>14} {:>16} {:>12} {:>15} {:>14} {:>10} {:>14}",
+        "{:>8} {:>14} {:>16} {:>12} {:>15} {:>14} {:>10} {:>14} {:>10} {:>13}",
         "v m/s",
         "vel RMS m/s",
         "in dropout m/s",
@@ -72,11 +72,13 @@ pub fn run(a: EstimatorArgs) -> anyhow::Result<ExitCode> {
         "drift at end m",
         "max drift m",
         "rot deg",
-        "legs RMS m/s"
+        "legs RMS m/s",
+        "slip m/s",
+        "legs refused"
     );
     for r in &reports {
         outln!(
-            "{:>8.2} {:>14.4} {:>16.4} {:>12.4} {:>15.4} {:>14.4} {:>10.2} {:>14.4}",
+            "{:>8.2} {:>14.4} {:>16.4} {:>12.4} {:>15.4} {:>14.4} {:>10.2} {:>14.4} {:>10.3} {:>12.0}%",
             r.forward_mps,
             r.velocity_rms_error_mps,
             r.velocity_rms_error_in_dropout_mps,
@@ -84,7 +86,9 @@ pub fn run(a: EstimatorArgs) -> anyhow::Result<ExitCode> {
             r.drift_at_dropout_end_m,
             r.max_drift_in_dropout_m,
             r.max_orientation_error_deg,
-            r.leg_velocity_rms_error_mps
+            r.leg_velocity_rms_error_mps,
+            r.foot_slip_mps,
+            100.0 * r.leg_refused_share
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -92,22 +92,6 @@ pub struct Args {
     pub duration: Option<f64>,
 }
 
-/// `--policy FILE|shipped` as a file.
-pub fn policy_path(spec: &str) -> anyhow::Result<PathBuf> {
-    if spec == "shipped" { shipped_policy() } else { Ok(PathBuf::from(spec)) }
-}
-
-/// The shipped navigation policy's file: here, else in the checkout the binary was built from.
-fn shipped_policy() -> anyhow::Result<PathBuf> {
-    let rel = "assets/policies/nav.safetensors";
-    let here = PathBuf::from(rel);
-    let built = config::in_source_tree(rel);
-    [here.clone(), built.clone()]
-        .into_iter()
-        .find(|p| p.is_file())
-        .with_context(|| format!("--policy shipped: neither {} nor {} exists", here.display(), built.display()))
-}
-
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     if let RobotChoice::Go2(iface) = &a.robot {
         anyhow::bail!(
@@ -120,7 +104,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     let cfg = config::load::<DeployConfig>(a.deploy_config.as_deref(), &sets.of("deploy"))?.value;
     let mocap_cfg = config::load::<MocapConfig>(a.mocap_config.as_deref(), &sets.of("mocap"))?.value;
     let planner = config::load::<PlannerConfig>(None, &[])?.value;
-    let policy_path = policy_path(&a.policy)?;
+    let policy_path = crate::nav::policy::policy_file(&a.policy)?;
     let meta = NavPolicy::read_meta(&policy_path)?;
     let policy = NavPolicy::load(&policy_path, &meta.layout)?;
     let mut encoder = CachedEncoder::new(a.encoder.load()?);
@@ -133,12 +117,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         meta.layout.encoder
     );
     let mut tracker = tracker_factory(&a.tracker, &sets.of("tracker"), &setup.sim_cfg, &setup.model)()?;
-    let standing: [f32; 12] = setup
-        .robot_cfg
-        .default_joint_pos_rad
-        .clone()
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("robot.default_joint_pos_rad: 12 values"))?;
+    let standing = setup.robot_cfg.standing_rad();
     let mut robot: Box<dyn Robot> = match a.robot {
         RobotChoice::Sim => Box::new(SimRobotIo::new(&setup, &cfg, 1)),
         _ => Box::new(DryRun::new(standing)),

@@ -42,7 +42,8 @@ pub struct NavEvalArgs {
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     let mut ctx = a.input.load()?;
     let expert = a.policy.as_os_str() == "expert";
-    let policy_file = if expert { a.policy.clone() } else { super::deploy::policy_path(&a.policy.to_string_lossy())? };
+    let policy_file =
+        if expert { a.policy.clone() } else { crate::nav::policy::policy_file(&a.policy.to_string_lossy())? };
     let policy = if expert {
         None
     } else {

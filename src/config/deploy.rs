@@ -151,6 +151,13 @@ impl Default for SimSensorsConfig {
     }
 }
 
+impl DeployConfig {
+    /// Control periods per navigation period (`control_hz / nav_hz`, rounded, at least 1).
+    pub fn control_periods_per_nav(&self) -> u64 {
+        ((self.control_hz / self.nav_hz).round() as u64).max(1)
+    }
+}
+
 impl ConfigFile for DeployConfig {
     const NAME: &'static str = "deploy";
     const DEFAULT_PATH: &'static str = "configs/deploy.toml";

@@ -100,6 +100,18 @@ pub fn in_source_tree(rel: impl AsRef<Path>) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
 }
 
+/// A shipped file (a repository path such as `assets/policies/tracker.safetensors`): in the working directory
+/// (a checkout), else in the source tree this binary was built from; the error names both places.
+pub fn shipped(rel: &str) -> Result<PathBuf, String> {
+    let here = PathBuf::from(rel);
+    let built = in_source_tree(rel);
+    [&here, &built]
+        .into_iter()
+        .find(|p| p.is_file())
+        .cloned()
+        .ok_or_else(|| format!("neither {} nor {} exists", here.display(), built.display()))
+}
+
 /// A resolved config and where it came from.
 #[derive(Debug, Clone)]
 pub struct Loaded<T> {

@@ -84,6 +84,13 @@ pub struct CollisionConfig {
     pub self_collisions: bool,
 }
 
+impl RobotConfig {
+    /// The standing joint positions as an array (validation holds `default_joint_pos_rad` to 12 values).
+    pub fn standing_rad(&self) -> [f32; 12] {
+        std::array::from_fn(|i| self.default_joint_pos_rad.get(i).copied().unwrap_or(0.0))
+    }
+}
+
 impl Default for RobotConfig {
     fn default() -> Self {
         let legs = ["FL", "FR", "RL", "RR"];

@@ -7,14 +7,14 @@ use super::estimator::{Estimator, LegKinematics};
 use super::safety::Safety;
 use super::sim_sensors::SimSensors;
 use crate::config::{DeployConfig, MocapConfig, ObstacleConfig, PlannerConfig, SceneConfig};
-use crate::geom::{Pose, Vec3, yaw_frame};
+use crate::geom::{Vec3, yaw_frame};
 use crate::interaction::gesture_command;
 use crate::interaction::text::CachedEncoder;
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::planner::{VelocityCommand, plan};
 use crate::locomotion::rollout::DECIMATION;
 use crate::locomotion::tracker::TrackerInput;
-use crate::log::{ObstacleMsg, ObstaclesMsg};
+use crate::log::ObstacleMsg;
 use crate::mocap::natnet;
 use crate::mocap::server::Scene;
 use crate::nav::obs::NavObs;
@@ -64,17 +64,14 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
         .enumerate()
         .map(|(i, o)| ObstacleMsg { id: i as u32, distractor: false, shape: o.clone() })
         .collect();
-    let _ = ObstaclesMsg { obstacles: obstacles.clone() };
     let mut world = SimWorld::new(sim_cfg, &b.setup.robot_cfg, b.setup.model.clone(), &scene);
     let start = world.spawn_pose([0.0, 0.0]);
     world.add_robot(start, PhysicalParams::nominal(&b.setup.robot_cfg));
     let mut sensors = SimSensors::new(&b.cfg.sim_sensors, 7);
     let mut est = Estimator::new(&b.cfg.estimator, LegKinematics::new(b.setup.model.clone()), start);
-    let standing: [f32; 12] =
-        b.setup.robot_cfg.default_joint_pos_rad.clone().try_into().map_err(|_| anyhow::anyhow!("12 joints"))?;
+    let standing = b.setup.robot_cfg.standing_rad();
     let safety = Safety::new(b.cfg, &b.setup.model, standing, standing, 0.0);
     let layout = b.policy.meta.layout.clone();
-    let style = crate::human::Style::for_subject("1");
     let mocap_cfg = MocapConfig::default();
     let mut streamed = crate::human::NatNetPerson {
         position: Vec3::new(3.5, 0.2, 0.0),
@@ -85,7 +82,7 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
         robot_at: Vec3::ZERO,
     };
     let mapper = crate::mocap::Mapper::new(&streamed.model(), &mocap_cfg);
-    let nav_every = ((b.cfg.control_hz / b.cfg.nav_hz).round() as usize).max(1);
+    let nav_every = b.cfg.control_periods_per_nav() as usize;
     let texts = ["come here", "go there", "jump over", "stop"];
     for t in texts {
         b.encoder.embed(Some(t))?;
@@ -108,7 +105,6 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
             sensors.after_physics_step(&world, 0);
         }
         let t_s = world.time_s() as f32;
-        let person = crate::human::keypoints(streamed.position, streamed.yaw, streamed.gesture, t_s, 1.0, &style);
         // The datagram as Motive sends it, then decoded and mapped: the start of the end-to-end path.
         let sent = streamed.frame(k as i32 + 1, t_s).ok_or_else(|| anyhow::anyhow!("the bench's person stopped"))?;
         let datagram = natnet::encode::frame(&sent, natnet::Version::V4_1);
@@ -129,7 +125,7 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
         let pose = e.world_from_base;
         if k % nav_every == 0 {
             let tn = Instant::now();
-            let h = roles.human.clone().unwrap_or(person.clone());
+            let Some(h) = roles.human.clone() else { anyhow::bail!("the bench's person is not in its own frames") };
             time(s.entry("gesture_features").or_default(), || gesture_command(&h, &pose));
             let text = texts[(k / nav_every / 50) % texts.len()];
             let emb = time(s.entry("text_embedding_cached").or_default(), || b.encoder.embed(Some(text)))?;
@@ -187,7 +183,6 @@ pub fn bench(b: &mut BenchInputs, ticks: usize) -> anyhow::Result<BTreeMap<Strin
         let done = Instant::now();
         s.entry("control_tick").or_default().push((done - tc).as_secs_f64());
         s.entry("datagram_to_targets").or_default().push((done - t0).as_secs_f64());
-        let _ = Pose::IDENTITY;
     }
     let mut out = BTreeMap::new();
     for (name, mut v) in s {

@@ -146,15 +146,6 @@ impl LegKinematics {
         }
         (if n > 0 { sum / n as f32 } else { Vec3::ZERO }, n)
     }
-
-    pub fn feet_in_base(&self, q: &[f32; NUM_JOINTS]) -> [Vec3; NUM_FEET] {
-        let poses = self.model.forward_kinematics(Pose::IDENTITY, q);
-        let mut out = [Vec3::ZERO; NUM_FEET];
-        for (o, (body, at, _)) in out.iter_mut().zip(&self.feet) {
-            *o = poses[*body].transform_point(*at);
-        }
-        out
-    }
 }
 
 /// The estimator.

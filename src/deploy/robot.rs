@@ -60,11 +60,6 @@ impl SimRobotIo {
         let default = *world.robots[0].default_joint_pos();
         Self { world, sensors: SimSensors::new(&cfg.sim_sensors, seed), command: JointCommand::Targets(default) }
     }
-
-    /// Loses the robot's rigid body in the simulated mocap over these spans of the session clock.
-    pub fn add_mocap_dropout(&mut self, from_s: f64, to_s: f64) {
-        self.sensors.dropouts.push((from_s, to_s));
-    }
 }
 
 impl Robot for SimRobotIo {
@@ -118,12 +113,11 @@ impl Robot for SimRobotIo {
 pub struct DryRun {
     joints: [f32; NUM_JOINTS],
     t_s: f64,
-    pub sent: u64,
 }
 
 impl DryRun {
     pub fn new(standing: [f32; NUM_JOINTS]) -> Self {
-        Self { joints: standing, t_s: 0.0, sent: 0 }
+        Self { joints: standing, t_s: 0.0 }
     }
 }
 
@@ -152,7 +146,6 @@ impl Robot for DryRun {
     }
 
     fn send(&mut self, _cmd: &JointCommand) -> anyhow::Result<()> {
-        self.sent += 1;
         Ok(())
     }
 

@@ -75,17 +75,11 @@ pub fn run(
     let cfg = d.cfg;
     let sim = &d.setup.sim_cfg;
     let layout = d.policy.meta.layout.clone();
-    let standing: [f32; 12] = d
-        .setup
-        .robot_cfg
-        .default_joint_pos_rad
-        .clone()
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("robot.default_joint_pos_rad: expected 12 values"))?;
+    let standing = d.setup.robot_cfg.standing_rad();
     let start = Instant::now();
     let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
     let control_dt = Duration::from_secs_f64(1.0 / f64::from(cfg.control_hz));
-    let nav_every = ((cfg.control_hz / cfg.nav_hz).round() as u64).max(1);
+    let nav_every = cfg.control_periods_per_nav();
     let deadline_end = duration_s.map(|s| start + Duration::from_secs_f64(s.clamp(0.0, crate::config::MAX_SESSION_S)));
     // The first reading: where the robot is, for the ramp and the estimator.
     let first = d.robot.read()?;
@@ -122,10 +116,9 @@ pub fn run(
     let mut goal: Option<Vec3> = None;
     let mut last_goal_sent: Option<Vec3> = None;
     let mut last_targets_at = Instant::now();
-    let mut last_state_at = Instant::now();
     let mut damped_at: Option<Instant> = None;
     let mut row = Vec::new();
-    let mut logged_obstacles = false;
+    let mut logged_obstacles: Option<ObstaclesMsg> = None;
     let mut verbal_open = true;
     let mut status = Status { next_at: start + Duration::from_secs(1), frames: 0, worst_compute_s: 0.0 };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -166,10 +159,12 @@ pub fn run(
         let t_ns = since(now);
         let tick_start = Instant::now();
         // The robot: advanced to now, read.
-        let max_steps = (4.0 * control_dt.as_secs_f64() / f64::from(sim.dt_s)).ceil() as usize;
+        // At most a second of physics per tick: a stalled process does not make the simulator race, and a
+        // robot that fell behind the session clock shows as a stale state.
+        let max_steps = (1.0 / f64::from(sim.dt_s)).ceil() as usize;
         d.robot.advance(t_s, max_steps)?;
         let reading = d.robot.read()?;
-        last_state_at = Instant::now().max(last_state_at);
+        let state_age_s = (t_s - reading.t_s).max(0.0);
         est.step(control_dt.as_secs_f32(), &reading.proprio);
         for m in &reading.mocap {
             est.mocap(&m.world_from_base, (reading.t_s - m.captured_s).max(0.0) as f32);
@@ -185,9 +180,12 @@ pub fn run(
         let person = latest.as_ref().and_then(|(r, at)| r.human.as_ref().filter(|h| h.tracked).map(|h| (h, *at)));
         let person_age = person.map_or(f64::INFINITY, |(_, at)| at.elapsed().as_secs_f64());
         let obstacles: &[ObstacleMsg] = latest.as_ref().map_or(&[], |(r, _)| r.obstacles.as_slice());
-        if !logged_obstacles && latest.is_some() {
-            writer.obstacles(t_ns, &ObstaclesMsg { obstacles: obstacles.to_vec() })?;
-            logged_obstacles = true;
+        if latest.is_some() {
+            let msg = ObstaclesMsg { obstacles: obstacles.to_vec() };
+            if logged_obstacles.as_ref().is_none_or(|o| crate::live::moved(o, &msg, d.mocap_cfg.obstacle_move_m)) {
+                writer.obstacles(t_ns, &msg)?;
+                logged_obstacles = Some(msg);
+            }
         }
         // Navigation, every `nav_every` control periods.
         if summary.control_ticks % nav_every == 0 {
@@ -236,7 +234,7 @@ pub fn run(
         let tilt = (roll.cos() * pitch.cos()).clamp(-1.0, 1.0).acos();
         let health = Health {
             person_age_s: person_age,
-            state_age_s: last_state_at.elapsed().as_secs_f64(),
+            state_age_s,
             targets_age_s: last_targets_at.elapsed().as_secs_f64(),
             tilt_rad: tilt,
             finite: est.is_finite(),

@@ -42,6 +42,11 @@ pub struct TrialReport {
     /// RMS error of the base velocity the stance legs imply from the true orientation and joint state, m/s
     /// (what the leg-kinematics measurement is worth).
     pub leg_velocity_rms_error_mps: f32,
+    /// Mean horizontal speed of the contact point of the feet the sensors report on the ground (the
+    /// simulator's truth), m/s: how much the stance feet slip.
+    pub foot_slip_mps: f32,
+    /// Share of the legs' velocity measurements (per axis) the estimator's gate refused.
+    pub leg_refused_share: f32,
     /// The largest orientation error, deg.
     pub max_orientation_error_deg: f32,
     pub mocap_frames: usize,
@@ -64,7 +69,7 @@ pub fn estimator_trial(
     sensors.dropouts.push(drop);
     let legs = LegKinematics::new(setup.model.clone());
     let mut est = Estimator::new(&cfg.estimator, legs.clone(), start);
-    let (mut l2, mut nl) = (0.0f64, 0usize);
+    let (mut l2, mut nl, mut slip, mut n_slip) = (0.0f64, 0usize, 0.0f64, 0usize);
     let dt_control = world.dt_s() * DECIMATION as f32;
     let periods = (spec.seconds / dt_control).round() as usize;
     let command = VelocityCommand { forward_mps: spec.forward_mps, yaw_rate_radps: spec.yaw_rate_radps, stand: false };
@@ -96,6 +101,12 @@ pub fn estimator_trial(
                 let d = (v - truth.base_linvel_world).truncate().length();
                 l2 += f64::from(d * d);
                 nl += 1;
+                for (s, on) in world.foot_slip_mps(0).iter().zip(proprio.foot_contacts) {
+                    if on {
+                        slip += f64::from(*s);
+                        n_slip += 1;
+                    }
+                }
             }
         }
         for m in sensors.mocap_arrived(now) {
@@ -132,6 +143,8 @@ pub fn estimator_trial(
         drift_at_dropout_end_m: drift_end,
         max_drift_in_dropout_m: drift_max,
         leg_velocity_rms_error_mps: rms(l2, nl),
+        foot_slip_mps: (slip / n_slip.max(1) as f64) as f32,
+        leg_refused_share: est.leg_refusals as f32 / (est.leg_updates + est.leg_refusals).max(1) as f32,
         max_orientation_error_deg: rot_max,
         mocap_frames: frames,
         control_periods: periods,

@@ -8,8 +8,9 @@ use crate::geom::Vec3;
 use crate::mocap::natnet::{FrameOfData, ModelDef, RigidBodyData, RigidBodyDef, SkeletonData, SkeletonDef};
 use crate::mocap::server::Scene;
 
-/// The bones, their ids and parents, in the order of [`bones`].
-const BONES: [(&str, i32, i32); 7] = [
+/// Motive's baseline skeleton's upper body: each bone's name, id and parent (1 = Hip), in the order the frames
+/// list them.
+pub const BONES: [(&str, i32, i32); 7] = [
     ("Hip", 1, 0),
     ("LUArm", 2, 1),
     ("LFArm", 3, 2),

@@ -274,7 +274,7 @@ pub fn log_typed(writer: &mut LogWriter, t_ns: u64, text: &str) -> Result<(), Lo
 }
 
 /// Whether any obstacle moved more than `tol_m` (or turned 5 deg), or the set changed.
-fn moved(old: &ObstaclesMsg, new: &ObstaclesMsg, tol_m: f32) -> bool {
+pub fn moved(old: &ObstaclesMsg, new: &ObstaclesMsg, tol_m: f32) -> bool {
     use ObstacleConfig as O;
     let pose = |o: &O| match o {
         O::Box { position_m, yaw_rad, .. } => (*position_m, *yaw_rad),

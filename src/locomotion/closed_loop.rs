@@ -31,19 +31,6 @@ impl GoalSource for Held {
     }
 }
 
-/// Goals already chosen, one per robot.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Fixed(pub Vec<Option<Vec3>>);
-
-impl GoalSource for Fixed {
-    fn goals(&mut self, _world: &SimWorld, out: &mut [Option<Vec3>]) -> anyhow::Result<()> {
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = self.0.get(i).copied().flatten();
-        }
-        Ok(())
-    }
-}
-
 /// Robots in a world, each with its tracker, driven toward goals.
 pub struct ClosedLoop<T: VelocityTracker> {
     pub world: SimWorld,

@@ -153,18 +153,14 @@ pub const SHIPPED_TRACKER: &str = "assets/policies/tracker.safetensors";
 /// built from, so a run started elsewhere walks with the same robots; `None` (with a warning naming both
 /// places) where neither has it.
 pub fn shipped_tracker() -> Option<std::path::PathBuf> {
-    let here = std::path::PathBuf::from(SHIPPED_TRACKER);
-    let built = crate::config::in_source_tree(SHIPPED_TRACKER);
-    let found = [&here, &built].into_iter().find(|p| p.is_file()).cloned();
-    if found.is_none() {
-        eprintln!(
-            "warning: the shipped tracker is neither at {} nor at {}; robots walk with the trot controller \
-             (--tracker FILE names a learned one)",
-            here.display(),
-            built.display()
-        );
-    }
-    found
+    crate::config::shipped(SHIPPED_TRACKER)
+        .map_err(|e| {
+            eprintln!(
+                "warning: the shipped tracker: {e}; robots walk with the trot controller (--tracker FILE names a \
+                 learned one)"
+            )
+        })
+        .ok()
 }
 
 /// Which tracker simulated robots walk with (the spelling of `--tracker` / `--policy`: `trot`, `shipped`, or a

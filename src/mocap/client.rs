@@ -81,25 +81,25 @@ fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> MocapError {
 
 /// Which senders a socket takes datagrams from.
 #[derive(Debug, Clone, Copy)]
-enum From {
+enum Admit {
     /// The server's command port itself (unicast frames and replies).
     Exactly(SocketAddr),
     /// Any port of the server's host (multicast frames are sent from Motive's data socket).
     Host(IpAddr),
 }
 
-impl From {
+impl Admit {
     fn admits(self, sender: SocketAddr) -> bool {
         match self {
-            From::Exactly(a) => sender == a,
-            From::Host(ip) => sender.ip() == ip,
+            Admit::Exactly(a) => sender == a,
+            Admit::Host(ip) => sender.ip() == ip,
         }
     }
 }
 
 /// Forwards every datagram on `socket` from a sender `from` admits to `tx` (counting the others in
 /// `foreign`) until `stop` is set or the receiver is gone.
-fn spawn_reader(socket: UdpSocket, from: From, foreign: Arc<AtomicU64>, tx: Sender<Vec<u8>>, stop: Arc<AtomicBool>) {
+fn spawn_reader(socket: UdpSocket, from: Admit, foreign: Arc<AtomicU64>, tx: Sender<Vec<u8>>, stop: Arc<AtomicBool>) {
     std::thread::spawn(move || {
         let mut buf = vec![0u8; natnet::MAX_PACKET + 64];
         while !stop.load(Ordering::Relaxed) {
@@ -179,7 +179,7 @@ impl NatNetClient {
         let stop = Arc::new(AtomicBool::new(false));
         let foreign = Arc::new(AtomicU64::new(0));
         let command_reader = command.try_clone().map_err(io("command socket"))?;
-        spawn_reader(command_reader, From::Exactly(server), foreign.clone(), tx.clone(), stop.clone());
+        spawn_reader(command_reader, Admit::Exactly(server), foreign.clone(), tx.clone(), stop.clone());
         if mode == Mode::Multicast {
             let port = info.data_port.unwrap_or(natnet::DATA_PORT);
             let group = Ipv4Addr::from(info.multicast_group.unwrap_or(natnet::MULTICAST_GROUP));
@@ -189,7 +189,7 @@ impl NatNetClient {
             data.join_multicast_v4(&group, &local).map_err(io(format!("joining {group} on {local}")))?;
             data.set_read_timeout(Some(Duration::from_millis(100))).map_err(io("data socket"))?;
             // Frames come from Motive's data socket, another port of the server's host.
-            spawn_reader(data, From::Host(server.ip()), foreign.clone(), tx, stop.clone());
+            spawn_reader(data, Admit::Host(server.ip()), foreign.clone(), tx, stop.clone());
         }
         Ok(Self {
             server,

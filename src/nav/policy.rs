@@ -11,6 +11,18 @@ use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// The shipped navigation policy, relative to a checkout.
+pub const SHIPPED_NAV: &str = "assets/policies/nav.safetensors";
+
+/// `--policy FILE|shipped` as a file (the shipped one found as [`crate::config::shipped`] finds it).
+pub fn policy_file(spec: &str) -> anyhow::Result<PathBuf> {
+    if spec == "shipped" {
+        crate::config::shipped(SHIPPED_NAV).map_err(|e| anyhow::anyhow!("--policy shipped: {e}"))
+    } else {
+        Ok(PathBuf::from(spec))
+    }
+}
+
 /// What is saved beside the weights.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct NavMeta {

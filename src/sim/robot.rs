@@ -133,8 +133,7 @@ impl SimRobot {
         world_from_base: Pose,
         params: PhysicalParams,
     ) -> Self {
-        let mut default_q = [0.0; NUM_JOINTS];
-        default_q.copy_from_slice(&cfg.default_joint_pos_rad[..NUM_JOINTS]);
+        let default_q: [f32; NUM_JOINTS] = cfg.standing_rad();
         let poses = model.forward_kinematics(world_from_base, &default_q);
         // rapier measures joint angles within +-pi of its zero, limits included: put the zero in the middle
         // of each joint's range (every range is under 2 pi), so q = ref_q + angle never wraps.

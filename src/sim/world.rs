@@ -124,6 +124,19 @@ impl SimWorld {
         std::array::from_fn(|i| sensing::in_contact(&self.physics, feet[i]))
     }
 
+    /// The horizontal speed of each foot's lowest point (where a foot on the ground touches it), m/s: 0 for a
+    /// foot that rolls without slipping.
+    pub fn foot_slip_mps(&self, robot: usize) -> [f32; NUM_FEET] {
+        let feet = self.robots[robot].foot_colliders();
+        std::array::from_fn(|i| {
+            let c = &self.physics.colliders[feet[i]];
+            let Some(body) = c.parent().map(|h| &self.physics.bodies[h]) else { return 0.0 };
+            let lowest = c.compute_aabb().mins.z;
+            let p = c.position().translation;
+            body.velocity_at_point(Vec3::new(p.x, p.y, lowest)).truncate().length()
+        })
+    }
+
     /// Contact force on each foot during the last step, N.
     pub fn foot_forces_n(&self, robot: usize) -> [f32; NUM_FEET] {
         let feet = self.robots[robot].foot_colliders();

@@ -16,17 +16,9 @@ use std::time::{Duration, Instant};
 const VERSIONS: [Version; 5] = [Version::V3_0, Version::V3_1, Version::V4_0, Version::V4_1, Version([4, 2, 0, 0])];
 
 /// Motive's baseline upper body, bones in the skeleton's id space (1 = Hip).
-pub(super) const BONES: [(&str, i32, i32); 7] = [
-    ("Hip", 1, 0),
-    ("LUArm", 2, 1),
-    ("LFArm", 3, 2),
-    ("LHand", 4, 3),
-    ("RUArm", 5, 1),
-    ("RFArm", 6, 5),
-    ("RHand", 7, 6),
-];
+use lure::human::natnet_person::BONES;
 
-pub(super) fn model() -> ModelDef {
+fn model() -> ModelDef {
     let rb = |name: &str, id| RigidBodyDef { name: name.into(), id, parent_id: -1, offset_m: [0.0; 3] };
     ModelDef {
         marker_sets: vec![("all".into(), vec!["m1".into(), "m2".into()])],
