@@ -1,7 +1,9 @@
 //! `lure deploy`: the runtime next to the robot. Live mocap keypoints and verbal commands in; navigation
-//! goals, velocity commands and joint targets out, to the simulated robot or to none (`dry-run`).
+//! goals, velocity commands and joint targets out, to the simulated robot, a Unitree Go2 over DDS, or none
+//! (`dry-run`).
 
 use crate::config::{self, DeployConfig, MocapConfig, Overrides, PlannerConfig};
+use crate::deploy::go2_dds::Go2Dds;
 use crate::deploy::robot::{DryRun, JointCommand, Robot, SimRobotIo};
 use crate::deploy::runtime::{Deployment, Inputs, run as run_loop};
 use crate::interaction::text::{CachedEncoder, EncoderSpec};
@@ -23,7 +25,7 @@ pub enum RobotChoice {
     Sim,
     /// No robot: the loop runs and logs what it would send.
     DryRun,
-    /// A Unitree Go2 over DDS (not built yet: refused with a clear error).
+    /// A Unitree Go2 over DDS, on this network interface (a name or an address; empty: every one).
     Go2(String),
 }
 
@@ -93,12 +95,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    if let RobotChoice::Go2(iface) = &a.robot {
-        anyhow::bail!(
-            "--robot go2{}: the Unitree Go2 DDS bridge is not built yet; use --robot sim or dry-run",
-            if iface.is_empty() { String::new() } else { format!(":{iface}") }
-        );
-    }
     let sets = Overrides::parse(&a.sets, &["robot", "sim", "scene", "mocap", "deploy", "tracker"])?;
     let setup = crate::sim::Setup::load(a.robot_config.as_deref(), a.sim_config.as_deref(), &a.scene, &sets)?;
     let cfg = config::load::<DeployConfig>(a.deploy_config.as_deref(), &sets.of("deploy"))?.value;
@@ -118,9 +114,13 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     );
     let mut tracker = tracker_factory(&a.tracker, &sets.of("tracker"), &setup.sim_cfg, &setup.model)()?;
     let standing = setup.robot_cfg.standing_rad();
-    let mut robot: Box<dyn Robot> = match a.robot {
+    let mut robot: Box<dyn Robot> = match &a.robot {
         RobotChoice::Sim => Box::new(SimRobotIo::new(&setup, &cfg, 1)),
-        _ => Box::new(DryRun::new(standing)),
+        RobotChoice::Go2(iface) => {
+            eprintln!("joining the Go2's DDS domain {} ...", cfg.go2.domain_id);
+            Box::new(Go2Dds::connect(iface, &cfg.go2).with_context(|| format!("--robot {:?}", a.robot))?)
+        }
+        RobotChoice::DryRun => Box::new(DryRun::new(standing)),
     };
     let stop = Arc::new(AtomicBool::new(false));
     {

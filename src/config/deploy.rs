@@ -25,6 +25,50 @@ pub struct DeployConfig {
     pub estimator: EstimatorConfig,
     /// What the simulated robot's sensors report (`--robot sim`), and how the mocap sees it.
     pub sim_sensors: SimSensorsConfig,
+    /// The Unitree Go2 over DDS (`--robot go2[:IFACE]`).
+    pub go2: Go2Config,
+}
+
+/// The Unitree Go2's low-level bridge: DDS, the command rate, the motors' gains, start-up timeouts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Go2Config {
+    /// The DDS domain the robot is on. Default 0 (Unitree's).
+    pub domain_id: u16,
+    /// `rt/lowcmd` rate: the latest joint targets repeated at this rate, Hz. Default 500 (the robot's
+    /// low-level loop).
+    pub lowcmd_hz: f32,
+    /// Motor stiffness per joint kind (hip, thigh, calf), N m/rad. Default 40 each (the simulator's PD
+    /// gains, which the tracker was trained with).
+    pub kp_nm_per_rad: [f32; 3],
+    /// Motor damping per joint kind (hip, thigh, calf), N m s/rad. Default 1 each.
+    pub kd_nm_s_per_rad: [f32; 3],
+    /// Damping-only mode (a fault, the end of a run): zero stiffness, this damping, N m s/rad. Default 2.
+    pub damping_kd_nm_s_per_rad: f32,
+    /// A foot is in contact while its force sensor reads more than this (raw units). Default 20.
+    pub contact_threshold: i16,
+    /// No `rt/lowstate` within this after start: the run is refused, s. Default 3.
+    pub first_state_timeout_s: f32,
+    /// Sport mode (the robot's own controller) not released within this: the run is refused, s. Default 10.
+    pub release_timeout_s: f32,
+    /// Whether to release sport mode through the motion switcher before low-level control. Default true.
+    pub release_sport_mode: bool,
+}
+
+impl Default for Go2Config {
+    fn default() -> Self {
+        Self {
+            domain_id: 0,
+            lowcmd_hz: 500.0,
+            kp_nm_per_rad: [40.0; 3],
+            kd_nm_s_per_rad: [1.0; 3],
+            damping_kd_nm_s_per_rad: 2.0,
+            contact_threshold: 20,
+            first_state_timeout_s: 3.0,
+            release_timeout_s: 10.0,
+            release_sport_mode: true,
+        }
+    }
 }
 
 /// What stands or damps the robot (DESIGN "Deploy"): each input's age, the trunk's tilt.
@@ -120,6 +164,7 @@ impl Default for DeployConfig {
             limits: LimitsConfig::default(),
             estimator: EstimatorConfig::default(),
             sim_sensors: SimSensorsConfig::default(),
+            go2: Go2Config::default(),
         }
     }
 }
@@ -207,6 +252,18 @@ impl ConfigFile for DeployConfig {
         for b in s.accel_bias_mps2 {
             in_range("sim_sensors.accel_bias_mps2", f64::from(b), -10.0, 10.0, "m/s^2")?;
         }
+        let g = &self.go2;
+        in_range("go2.domain_id", f64::from(g.domain_id), 0.0, 232.0, "a DDS domain")?;
+        in_range("go2.lowcmd_hz", f64::from(g.lowcmd_hz), 10.0, 2000.0, "Hz")?;
+        for v in g.kp_nm_per_rad {
+            in_range("go2.kp_nm_per_rad", f64::from(v), 0.0, 200.0, "N m/rad")?;
+        }
+        for v in g.kd_nm_s_per_rad {
+            in_range("go2.kd_nm_s_per_rad", f64::from(v), 0.0, 20.0, "N m s/rad")?;
+        }
+        in_range("go2.damping_kd_nm_s_per_rad", f64::from(g.damping_kd_nm_s_per_rad), 0.0, 20.0, "N m s/rad")?;
+        in_range("go2.first_state_timeout_s", f64::from(g.first_state_timeout_s), 0.1, 60.0, "seconds")?;
+        in_range("go2.release_timeout_s", f64::from(g.release_timeout_s), 0.1, 120.0, "seconds")?;
         Ok(())
     }
 }

@@ -18,7 +18,7 @@ mod sim;
 mod synthetic;
 mod tracker;
 
-pub use deploy::{DeployConfig, EstimatorConfig, LimitsConfig, SimSensorsConfig, WatchdogConfig};
+pub use deploy::{DeployConfig, EstimatorConfig, Go2Config, LimitsConfig, SimSensorsConfig, WatchdogConfig};
 pub use mocap::{
     BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis, VerbalLimits,
 };

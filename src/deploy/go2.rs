@@ -1,9 +1,11 @@
 //! The Unitree Go2's low-level messages, as its SDK lays them out: `unitree_go::msg::dds_::LowCmd_` (812
 //! bytes as the C struct, 4-byte aligned, little-endian) with the CRC32 the robot checks on every command,
 //! `LowState_` (1180 bytes) read into the estimator's inputs, and the joint order (the robot's legs FR, FL,
-//! RR, RL; ours FL, FR, RL, RR). The DDS transport (`rt/lowcmd`, `rt/lowstate`) that would carry them is not
-//! built yet: this is the layout it will send and read.
+//! RR, RL; ours FL, FR, RL, RR). The CRC is over the C struct; on the wire (`go2_dds.rs`) each message is
+//! CDR, converted field by field from and to the C struct by the descriptors here ([`LOW_CMD_FIELDS`],
+//! [`LOW_STATE_FIELDS`], the IDL's fields in order).
 
+use super::cdr::{self, Field, u8s, u16s, u32s};
 use super::estimator::Proprioception;
 use crate::geom::Vec3;
 use crate::sim::{NUM_FEET, NUM_JOINTS};
@@ -17,6 +19,67 @@ pub const MODE_SERVO: u8 = 0x01;
 
 /// Our joint `i` (FL, FR, RL, RR x hip, thigh, calf) is the robot's motor `TO_MOTOR[i]` (FR, FL, RR, RL).
 pub const TO_MOTOR: [usize; NUM_JOINTS] = [3, 4, 5, 0, 1, 2, 9, 10, 11, 6, 7, 8];
+
+/// `MotorCmd_`: mode, q, dq, tau, kp, kd (floats are 4-byte primitives), reserve[3].
+const MOTOR_CMD: &[Field] = &[u8s(1), u32s(5), u32s(3)];
+/// `LowCmd_`: head[2], level_flag, frame_reserve, sn[2], version[2], bandwidth, motor_cmd[20], bms_cmd
+/// (off, reserve[3]), wireless_remote[40], led[12], fan[2], gpio, reserve, crc.
+pub const LOW_CMD_FIELDS: &[Field] = &[
+    u8s(4),
+    u32s(4),
+    u16s(1),
+    Field::Struct { fields: MOTOR_CMD, count: MOTORS },
+    Field::Struct { fields: &[u8s(4)], count: 1 },
+    u8s(40),
+    u8s(12),
+    u8s(2),
+    u8s(1),
+    u32s(1),
+    u32s(1),
+];
+/// `IMUState_`: quaternion[4], gyroscope[3], accelerometer[3], rpy[3], temperature.
+const IMU_STATE: &[Field] = &[u32s(13), u8s(1)];
+/// `MotorState_`: mode, q, dq, ddq, tau_est, q_raw, dq_raw, ddq_raw, temperature, lost, reserve[2].
+const MOTOR_STATE: &[Field] = &[u8s(1), u32s(7), u8s(1), u32s(1), u32s(2)];
+/// `BmsState_`: version_high, version_low, status, soc, current, cycle, bq_ntc[2], mcu_ntc[2], cell_vol[15].
+const BMS_STATE: &[Field] = &[u8s(4), u32s(1), u16s(1), u8s(2), u8s(2), u16s(15)];
+/// `LowState_` as the robot's IDL and the C struct have it: head[2], level_flag, frame_reserve, sn[2],
+/// version[2], bandwidth, imu_state, motor_state[20], bms_state, foot_force[4], foot_force_est[4], tick,
+/// wireless_remote[40], bit_flag, adc_reel, temperature_ntc1, temperature_ntc2, power_v, power_a,
+/// fan_frequency[4], reserve, crc.
+pub const LOW_STATE_FIELDS: &[Field] = &[
+    u8s(4),
+    u32s(4),
+    u16s(1),
+    Field::Struct { fields: IMU_STATE, count: 1 },
+    Field::Struct { fields: MOTOR_STATE, count: MOTORS },
+    Field::Struct { fields: BMS_STATE, count: 1 },
+    u16s(4),
+    u16s(4),
+    u32s(1),
+    u8s(40),
+    u8s(1),
+    u32s(1),
+    u8s(2),
+    u32s(2),
+    u16s(4),
+    u32s(1),
+    u32s(1),
+];
+
+/// Per-joint gains, our joint order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    pub kp: [f32; NUM_JOINTS],
+    pub kd: [f32; NUM_JOINTS],
+}
+
+impl Gains {
+    /// The same gains on every leg: per joint kind (hip, thigh, calf).
+    pub fn per_kind(kp: [f32; 3], kd: [f32; 3]) -> Self {
+        Self { kp: std::array::from_fn(|i| kp[i % 3]), kd: std::array::from_fn(|i| kd[i % 3]) }
+    }
+}
 
 /// One motor's command.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -45,10 +108,11 @@ impl Default for LowCmd {
 }
 
 impl LowCmd {
-    /// Position targets for our 12 joints with PD gains, in the robot's motor order.
-    pub fn from_targets(targets: &[f32; NUM_JOINTS], kp: f32, kd: f32) -> Self {
+    /// Position targets for our 12 joints with their PD gains, in the robot's motor order.
+    pub fn from_targets(targets: &[f32; NUM_JOINTS], gains: &Gains) -> Self {
         let mut c = Self::default();
         for (i, q) in targets.iter().enumerate() {
+            let (kp, kd) = (gains.kp[i], gains.kd[i]);
             c.motors[TO_MOTOR[i]] = MotorCmd { mode: MODE_SERVO, q: *q, dq: 0.0, tau: 0.0, kp, kd };
         }
         c
@@ -84,6 +148,11 @@ impl LowCmd {
         b[LOW_CMD_BYTES - 4..].copy_from_slice(&crc.to_le_bytes());
         b
     }
+
+    /// The CDR payload the robot reads on `rt/lowcmd` (XCDR1), CRC included.
+    pub fn to_cdr(&self) -> Vec<u8> {
+        cdr::c_to_cdr(LOW_CMD_FIELDS, &self.to_bytes(), cdr::Version::Xcdr1)
+    }
 }
 
 /// The packed `LowState_`'s size, bytes.
@@ -98,6 +167,8 @@ pub enum Go2Error {
     Size(usize),
     #[error("LowState: CRC {found:#010x}, computed {computed:#010x}")]
     Crc { found: u32, computed: u32 },
+    #[error("LowState: {0}")]
+    Cdr(#[from] cdr::Truncated),
 }
 
 /// What lure reads of the robot's low-level state.
@@ -153,6 +224,11 @@ impl LowState {
         })
     }
 
+    /// Reads a CDR payload from `rt/lowstate`, its CRC checked.
+    pub fn from_cdr(payload: &[u8], version: cdr::Version) -> Result<Self, Go2Error> {
+        Self::from_bytes(&cdr::cdr_to_c(LOW_STATE_FIELDS, payload, version)?)
+    }
+
     /// The estimator's inputs in our joint and foot order: a foot is in contact when its force sensor reads
     /// more than `contact_threshold`.
     pub fn proprioception(&self, contact_threshold: i16) -> Proprioception {
@@ -200,7 +276,7 @@ mod tests {
     #[test]
     fn the_layout_and_the_motor_order() {
         let targets: [f32; 12] = std::array::from_fn(|i| i as f32 * 0.1);
-        let c = LowCmd::from_targets(&targets, 40.0, 1.0);
+        let c = LowCmd::from_targets(&targets, &Gains::per_kind([40.0; 3], [1.0; 3]));
         // Our FL hip is the robot's motor 3; our FR hip its motor 0.
         assert_eq!(c.motors[3].q, 0.0);
         assert!((c.motors[0].q - 0.3).abs() < 1e-6);
@@ -223,5 +299,24 @@ mod tests {
         seen.sort_unstable();
         assert_eq!(seen, std::array::from_fn(|i| i));
         assert!(LowCmd::damping(2.0).motors.iter().take(12).all(|m| m.kp == 0.0 && m.kd == 2.0));
+        // Per joint kind: our FR calf (joint 5) is the robot's motor 2.
+        let g = Gains::per_kind([30.0, 35.0, 45.0], [0.5, 0.6, 0.7]);
+        let c = LowCmd::from_targets(&targets, &g);
+        assert_eq!((c.motors[2].kp, c.motors[2].kd), (45.0, 0.7));
+    }
+
+    #[test]
+    fn the_descriptors_are_the_c_structs() {
+        assert_eq!(cdr::c_size(LOW_CMD_FIELDS), LOW_CMD_BYTES);
+        assert_eq!(cdr::c_size(LOW_STATE_FIELDS), LOW_STATE_BYTES);
+        let c = LowCmd::from_targets(&[0.25; NUM_JOINTS], &Gains::per_kind([40.0; 3], [1.0; 3]));
+        let wire = c.to_cdr();
+        // CDR packs motor 0's mode right after the bandwidth (byte 22, its q at 24; the C struct pads the
+        // mode to 24, its q to 28): 808 bytes, the C struct's CRC last.
+        assert_eq!(wire.len(), 808);
+        assert_eq!(wire[22], MODE_SERVO);
+        assert_eq!(f32::from_le_bytes([wire[24], wire[25], wire[26], wire[27]]), 0.25);
+        assert_eq!(&wire[804..], &c.to_bytes()[808..]);
+        assert_eq!(cdr::cdr_to_c(LOW_CMD_FIELDS, &wire, cdr::Version::Xcdr1).unwrap(), c.to_bytes().to_vec());
     }
 }

@@ -42,6 +42,10 @@ pub trait Robot {
     fn true_pose(&self) -> Option<Pose> {
         None
     }
+    /// What the robot's link counts, for the status line.
+    fn status(&self) -> Option<String> {
+        None
+    }
 }
 
 /// The simulated robot.

@@ -5,22 +5,26 @@
 //! at `control_hz` (the estimated state, the heightmap of the same obstacles -> joint targets), the robot
 //! advanced in real time between. Each stage reads the latest output of the one before; the watchdog
 //! ([`Safety`]) stands or damps the robot on stale inputs, a tilt or a value that is not finite. Every
-//! control period is logged (`/lure/deploy`) beside the session's usual topics.
+//! control period is logged (`/lure/deploy`) beside the session's usual topics. The inputs come through
+//! the live session's [`Feed`] (as in `lure collect`: the stream's stop, resumption and staleness logged,
+//! bad datagrams and refused commands counted), the goal from the navigation module's [`LivePolicy`].
 
 use super::estimator::{Estimator, LegKinematics};
 use super::robot::{JointCommand, Robot};
 use super::safety::{Health, Mode, Safety};
 use crate::config::{DeployConfig, MocapConfig, PlannerConfig};
-use crate::geom::{Vec3, yaw_frame};
+use crate::geom::Vec3;
 use crate::interaction::text::CachedEncoder;
 use crate::interaction::verbal::VerbalEvent;
+use crate::live::Feed;
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::planner::{VelocityCommand, plan};
 use crate::locomotion::tracker::TrackerInput;
 use crate::log::*;
-use crate::mocap::{MocapSource, Roles, roles};
+use crate::mocap::MocapSource;
 use crate::nav::obs::NavObs;
 use crate::nav::policy::NavPolicy;
+use crate::nav::source::LivePolicy;
 use crate::sim::{RobotState, Setup};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -59,7 +63,6 @@ pub struct Summary {
 #[derive(Debug)]
 struct Status {
     next_at: Instant,
-    frames: u32,
     worst_compute_s: f32,
 }
 
@@ -74,16 +77,15 @@ pub fn run(
 ) -> anyhow::Result<Summary> {
     let cfg = d.cfg;
     let sim = &d.setup.sim_cfg;
-    let layout = d.policy.meta.layout.clone();
     let standing = d.setup.robot_cfg.standing_rad();
     let start = Instant::now();
     let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
     let control_dt = Duration::from_secs_f64(1.0 / f64::from(cfg.control_hz));
     let nav_every = cfg.control_periods_per_nav();
     let deadline_end = duration_s.map(|s| start + Duration::from_secs_f64(s.clamp(0.0, crate::config::MAX_SESSION_S)));
+    let mut feed = Feed::new(&mut *inputs.mocap, inputs.verbal, d.mocap_cfg, start, false, true);
     // The first reading: where the robot is, for the ramp and the estimator.
     let first = d.robot.read()?;
-    let mut latest: Option<(Roles, Instant)> = None;
     // The robot's start pose: its own mocap (sim) or its rigid body in the stream, waited for up to 2 s.
     let start_pose = if d.robot.own_mocap() {
         d.robot.advance(0.05, 100)?;
@@ -93,10 +95,8 @@ pub fn run(
         let wait = Instant::now() + Duration::from_secs(2);
         let mut pose = None;
         while pose.is_none() && Instant::now() < wait {
-            if let Some(f) = inputs.mocap.next_frame(Duration::from_millis(20))? {
-                let r = roles(&f, d.mocap_cfg);
-                pose = r.robot.filter(|(_, tracked)| *tracked).map(|(p, _)| p);
-                latest = Some((r, Instant::now()));
+            if feed.poll_mocap(Duration::from_millis(20), writer)? {
+                pose = feed.latest.as_ref().and_then(|f| f.roles.robot).filter(|(_, tracked)| *tracked).map(|(p, _)| p);
             }
         }
         pose
@@ -114,13 +114,11 @@ pub fn run(
     let mut next_tick = start;
     let mut command_in_force: Option<(String, Instant)> = None;
     let mut goal: Option<Vec3> = None;
-    let mut last_goal_sent: Option<Vec3> = None;
+    let mut navigator = LivePolicy::new(d.policy);
     let mut last_targets_at = Instant::now();
     let mut damped_at: Option<Instant> = None;
-    let mut row = Vec::new();
     let mut logged_obstacles: Option<ObstaclesMsg> = None;
-    let mut verbal_open = true;
-    let mut status = Status { next_at: start + Duration::from_secs(1), frames: 0, worst_compute_s: 0.0 };
+    let mut status = Status { next_at: start + Duration::from_secs(1), worst_compute_s: 0.0 };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     while !stop.load(Ordering::Relaxed) && deadline_end.is_none_or(|e| Instant::now() < e) {
         if damped_at.is_some_and(|t| t.elapsed() > Duration::from_secs(1)) {
@@ -128,21 +126,9 @@ pub fn run(
         }
         // Inputs, until the next deadline.
         let wait = next_tick.saturating_duration_since(Instant::now());
-        if let Some(f) = inputs.mocap.next_frame(wait.min(Duration::from_millis(5)))? {
-            latest = Some((roles(&f, d.mocap_cfg), Instant::now()));
-            status.frames += 1;
-        }
-        while verbal_open {
-            match inputs.verbal.try_recv() {
-                Ok(VerbalEvent::Line(at, text)) => {
-                    crate::live::log_typed(writer, since(at), &text)?;
-                    command_in_force = Some((text, at));
-                    summary.commands += 1;
-                }
-                Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => verbal_open = false,
-                Ok(_) => {}
-                Err(std::sync::mpsc::TryRecvError::Empty) => break,
-            }
+        feed.poll_mocap(wait.min(Duration::from_millis(5)), writer)?;
+        if let Some((at, text)) = feed.poll_verbal(writer)?.pop() {
+            command_in_force = Some((text, at));
         }
         let now = Instant::now();
         if now < next_tick {
@@ -170,17 +156,18 @@ pub fn run(
             est.mocap(&m.world_from_base, (reading.t_s - m.captured_s).max(0.0) as f32);
         }
         if !d.robot.own_mocap()
-            && let Some((r, at)) = &latest
-            && let Some((pose, true)) = r.robot
+            && let Some(f) = &feed.latest
+            && let Some((pose, true)) = f.roles.robot
         {
-            est.mocap(&pose, at.elapsed().as_secs_f32() + cfg.estimator.mocap_latency_s);
+            est.mocap(&pose, f.arrived.elapsed().as_secs_f32() + cfg.estimator.mocap_latency_s);
         }
         let e = est.estimate();
         let pose = e.world_from_base;
-        let person = latest.as_ref().and_then(|(r, at)| r.human.as_ref().filter(|h| h.tracked).map(|h| (h, *at)));
+        let person =
+            feed.latest.as_ref().and_then(|f| f.roles.human.as_ref().filter(|h| h.tracked).map(|h| (h, f.arrived)));
         let person_age = person.map_or(f64::INFINITY, |(_, at)| at.elapsed().as_secs_f64());
-        let obstacles: &[ObstacleMsg] = latest.as_ref().map_or(&[], |(r, _)| r.obstacles.as_slice());
-        if latest.is_some() {
+        let obstacles: &[ObstacleMsg] = feed.latest.as_ref().map_or(&[], |f| f.roles.obstacles.as_slice());
+        if feed.latest.is_some() {
             let msg = ObstaclesMsg { obstacles: obstacles.to_vec() };
             if logged_obstacles.as_ref().is_none_or(|o| crate::live::moved(o, &msg, d.mocap_cfg.obstacle_move_m)) {
                 writer.obstacles(t_ns, &msg)?;
@@ -193,7 +180,7 @@ pub fn run(
             goal = match &command_in_force {
                 None => None,
                 Some((text, _)) if crate::scene::is_stop(text) => None,
-                Some((text, at)) => {
+                Some((text, at)) => Some({
                     let emb = d.encoder.embed(Some(text))?;
                     let map = crate::scene::heightmap::heightmap(obstacles, &sim.obstacle_map, &pose)
                         .obstacle_map(sim.obstacle_threshold_m);
@@ -205,16 +192,16 @@ pub fn run(
                         linvel_world: e.linvel_world,
                         yaw_rate: e.angvel_world.z,
                         command_age_s: at.elapsed().as_secs_f32(),
-                        previous_goal_world: last_goal_sent,
+                        previous_goal_world: None,
                     };
-                    layout.row(&obs, None, &mut row);
-                    let g = d.policy.predict(&row, 1)?[0];
-                    let g = if g[0].is_finite() && g[1].is_finite() { g } else { [0.0, 0.0] };
-                    Some(yaw_frame(&pose).transform_point(Vec3::new(g[0], g[1], 0.0)))
-                }
+                    navigator.goal(obs)?
+                }),
             };
-            last_goal_sent = goal;
-            if let Some((r, _)) = &latest {
+            if goal.is_none() {
+                navigator.stand();
+            }
+            if let Some(f) = &feed.latest {
+                let r = &f.roles;
                 if let Some(h) = &r.human {
                     writer.human(
                         t_ns,
@@ -304,14 +291,12 @@ pub fn run(
         )?;
         status.worst_compute_s = status.worst_compute_s.max(tick_start.elapsed().as_secs_f32());
         if now >= status.next_at {
-            let mocap = inputs.mocap.stats();
             let line = format!(
-                "{:6.1} s | {} | mocap {} Hz, person {} | last command {} | goal {} | command {:.2} m/s {:+.2} rad/s{} | \
-                 estimate v {:.2} m/s | ticks {} nav {} overruns {} worst {:.1} ms | malformed {} stale {}",
+                "{:6.1} s | {} | person {} | in force {} | goal {} | command {:.2} m/s {:+.2} rad/s{} | \
+                 estimate v {:.2} m/s | ticks {} nav {} overruns {} worst {:.1} ms{} | {}",
                 t_s,
                 safety.mode.name(),
-                status.frames,
-                if person_age < 0.2 { "tracked" } else { "LOST" },
+                if person_age < f64::from(cfg.watchdog.mocap_max_age_s) { "tracked" } else { "LOST" },
                 command_in_force
                     .as_ref()
                     .map_or("-".to_string(), |(c, at)| format!("\"{c}\" ({:.1} s ago)", at.elapsed().as_secs_f32())),
@@ -324,15 +309,14 @@ pub fn run(
                 summary.nav_ticks,
                 summary.overruns,
                 status.worst_compute_s * 1e3,
-                mocap.malformed,
-                mocap.stale,
+                d.robot.status().map_or(String::new(), |s| format!(" | {s}")),
+                feed.status(),
             );
             if tty {
                 eprint!("\r{line}\x1b[K")
             } else {
                 eprintln!("{line}")
             }
-            status.frames = 0;
             status.worst_compute_s = 0.0;
             status.next_at += Duration::from_secs(1);
         }
@@ -359,6 +343,7 @@ pub fn run(
     }
     // Whatever ended the run, the robot is left damped.
     d.robot.send(&JointCommand::Damp)?;
+    summary.commands = feed.commands;
     summary.end_ns = since(Instant::now());
     summary.final_mode = safety.mode.name().into();
     Ok(summary)

@@ -1,15 +1,19 @@
-//! The real-time session loop (DESIGN `live/`): on the wall clock, the mocap source polled for frames, the
-//! verbal source for commands, an optional simulated robot lured by the live rod stepped in real time, the
+//! The real-time session loop (DESIGN `live/`): on the wall clock, the live inputs ([`Feed`]: mocap frames,
+//! verbal commands) polled, an optional simulated robot lured by the live rod stepped in real time, the
 //! session logged at the mapping's record rate, and a status line each second. `lure collect --mocap` runs
-//! it; `lure deploy` will run the same loop with the policy as the goal source.
+//! it; `lure deploy` takes its inputs through the same [`Feed`].
+
+pub mod feed;
+
+pub use feed::{Feed, Frame};
 
 use crate::config::{MocapConfig, ObstacleConfig};
 use crate::geom::{Pose, Vec3};
-use crate::interaction::verbal::{Refusal, VerbalEvent};
+use crate::interaction::verbal::VerbalEvent;
 use crate::locomotion::VelocityTracker;
 use crate::locomotion::closed_loop::{ClosedLoop, Held};
 use crate::log::*;
-use crate::mocap::{MocapSource, Roles, roles, setup_problems};
+use crate::mocap::MocapSource;
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -25,26 +29,8 @@ pub struct SessionOptions {
     pub duration_s: Option<f64>,
     /// Whether a verbal source is there to be polled.
     pub verbal_open: bool,
-    /// A set-up the first frames contradict ([`setup_problems`]) is an error, not a warning.
+    /// A set-up the first frames contradict ([`crate::mocap::setup_problems`]) is an error, not a warning.
     pub strict: bool,
-}
-
-/// Frames looked at before the set-up check gives its verdict (it waits for the roles to be tracked).
-const SETUP_CHECK_FRAMES: u32 = 30;
-
-/// What stands in for the status line.
-#[derive(Default)]
-struct Status {
-    frames_in_window: u32,
-    window_start: Option<Instant>,
-    rate_hz: f32,
-    last_command: Option<(Instant, String)>,
-    verbal_malformed: u64,
-    /// Verbal commands refused: from a sender not allowed, too long, too fast.
-    refused: [u64; 3],
-    stale: bool,
-    tracked: Vec<String>,
-    lost: Vec<String>,
 }
 
 /// Runs a live session into `writer` until `stop` is set or the duration is over; returns the log time of
@@ -63,105 +49,24 @@ pub fn run_session(
     let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
     let record_period = crate::config::seconds("mocap.record_hz", 1.0 / f64::from(cfg.record_hz), 1e-3, 10.0)
         .map_err(|(k, m)| anyhow::anyhow!("{k}: {m}"))?;
-    let stale_after = Duration::from_secs_f64(f64::from(cfg.stale_after_s));
-    let stream_timeout = Duration::from_secs_f64(f64::from(cfg.stream_timeout_s));
+    let mut feed = Feed::new(mocap, verbal, cfg, start, opt.strict, opt.verbal_open);
     let mut next_record = start;
     let mut next_status = start + Duration::from_secs(1);
     let mut next_sim = start;
-    let mut latest: Option<Roles> = None;
-    // The latest frame's number, Motive timestamp and arrival.
-    let mut latest_frame: Option<(i32, f64, Instant)> = None;
-    let mut setup_checked = 0u32;
-    let mut last_frame_at = Instant::now();
-    let mut stream_stopped = false;
     let mut last_robot: Option<(u64, Pose)> = None;
     let mut logged_obstacles: Option<ObstaclesMsg> = None;
-    let mut status = Status::default();
     let tty = std::io::stderr().is_terminal();
-    let mut verbal_open = opt.verbal_open;
     let deadline = opt.duration_s.map(|d| start + Duration::from_secs_f64(d.clamp(0.0, crate::config::MAX_SESSION_S)));
     while !stop.load(Ordering::Relaxed) && deadline.is_none_or(|d| Instant::now() < d) {
-        if let Some(frame) = mocap.next_frame(Duration::from_millis(5))? {
-            let now = Instant::now();
-            if stream_stopped {
-                let msg = format!("mocap stream resumed after {:.2} s", (now - last_frame_at).as_secs_f32());
-                eprintln!("\n{msg}");
-                writer.event(since(now), 2, "mocap", &msg)?;
-                stream_stopped = false;
-            }
-            if status.stale {
-                writer.event(since(now), 2, "mocap", "fresh frames again: tracked as streamed")?;
-                status.stale = false;
-            }
-            last_frame_at = now;
-            latest_frame = Some((frame.frame_number, frame.timestamp_s, now));
-            let ws = *status.window_start.get_or_insert(now);
-            status.frames_in_window += 1;
-            if now - ws >= Duration::from_secs(1) {
-                status.rate_hz = status.frames_in_window as f32 / (now - ws).as_secs_f32();
-                status.frames_in_window = 0;
-                status.window_start = Some(now);
-            }
-            let r = roles(&frame, cfg);
-            status.tracked = r.tracked.clone();
-            status.lost = r.lost.clone();
-            // The set-up check: on the first frame that shows a problem, or once enough frames looked right.
-            if setup_checked < SETUP_CHECK_FRAMES {
-                setup_checked += 1;
-                let problems = setup_problems(&r, cfg);
-                if !problems.is_empty() {
-                    setup_checked = SETUP_CHECK_FRAMES;
-                    let text = problems.join("; ");
-                    if opt.strict {
-                        writer.event(since(now), 4, "mocap/setup", &text)?;
-                        anyhow::bail!("mocap set-up (--strict): {text}");
-                    }
-                    eprintln!("\nwarning: mocap set-up: {text}");
-                    writer.event(since(now), 3, "mocap/setup", &text)?;
-                }
-            }
-            latest = Some(r);
-        } else if !stream_stopped && last_frame_at.elapsed() > stream_timeout {
-            stream_stopped = true;
-            status.rate_hz = 0.0;
-            let msg = format!("mocap stream stopped (no frame for {:.1} s)", cfg.stream_timeout_s);
-            eprintln!("\nwarning: {msg}");
-            writer.event(since(Instant::now()), 3, "mocap", &msg)?;
-        }
-        // No fresh frame for `stale_after_s`: what was last seen is not presented as tracked.
-        if latest.is_some() && !status.stale && last_frame_at.elapsed() > stale_after {
-            status.stale = true;
-            let msg = format!("no fresh mocap frame for {:.3} s: logging the roles as not tracked", cfg.stale_after_s);
-            writer.event(since(Instant::now()), 3, "mocap", &msg)?;
-        }
-        while verbal_open {
-            match verbal.try_recv() {
-                Ok(VerbalEvent::Line(at, text)) => {
-                    log_typed(writer, since(at), &text)?;
-                    status.last_command = Some((at, text));
-                }
-                Ok(VerbalEvent::Malformed) => status.verbal_malformed += 1,
-                Ok(VerbalEvent::Refused(why)) => {
-                    status.refused[match why {
-                        Refusal::Sender => 0,
-                        Refusal::TooLong => 1,
-                        Refusal::TooFast => 2,
-                    }] += 1;
-                }
-                Ok(VerbalEvent::Ended) | Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                    eprintln!("\nverbal input ended; recording goes on (Ctrl-C to finish)");
-                    verbal_open = false;
-                }
-                Err(std::sync::mpsc::TryRecvError::Empty) => break,
-            }
-        }
+        feed.poll_mocap(Duration::from_millis(5), writer)?;
+        feed.poll_verbal(writer)?;
         let now = Instant::now();
         if let Some(loop_) = robot.as_mut() {
             // A stale rod leads nowhere: the robot stands.
-            let goal = latest
-                .as_ref()
-                .and_then(|r| r.rod.as_ref())
-                .filter(|r| r.tracked && !status.stale)
+            let goal = feed
+                .fresh()
+                .and_then(|f| f.roles.rod.as_ref())
+                .filter(|r| r.tracked)
                 .map(|r| Vec3::from_array(r.goal_m));
             let mut rod = Held(goal);
             // Real time: one navigation period per 0.1 s of wall clock.
@@ -176,13 +81,11 @@ pub fn run_session(
                 next_record = now + record_period;
             }
             let t_ns = since(now);
-            let fresh = !status.stale;
-            if let Some(r) = &latest {
-                if let Some((frame_number, motive_timestamp_s, at)) = latest_frame.filter(|_| fresh) {
-                    writer.mocap_frame(
-                        t_ns,
-                        &MocapFrameMsg { frame_number, motive_timestamp_s, received_ns: since(at) },
-                    )?;
+            let fresh = !feed.stale();
+            if let Some(f) = &feed.latest {
+                let r = &f.roles;
+                if let Some(m) = feed.frame_msg() {
+                    writer.mocap_frame(t_ns, &m)?;
                 }
                 if let Some(h) = &r.human {
                     writer.human(t_ns, &HumanMsg { tracked: h.tracked && fresh, ..h.clone() })?;
@@ -203,7 +106,7 @@ pub fn run_session(
                 // A stale pose is not logged as the robot's state: the gap shows in `lure inspect`.
                 None if !fresh => {}
                 None => {
-                    if let Some((pose, true)) = latest.as_ref().and_then(|r| r.robot) {
+                    if let Some((pose, true)) = feed.latest.as_ref().and_then(|f| f.roles.robot) {
                         let (lin, ang) = match last_robot {
                             Some((t0, p0)) if t_ns > t0 => {
                                 let dt = (t_ns - t0) as f32 * 1e-9;
@@ -229,32 +132,7 @@ pub fn run_session(
         }
         if now >= next_status {
             next_status += Duration::from_secs(1);
-            let s = mocap.stats();
-            let last = status
-                .last_command
-                .as_ref()
-                .map_or("-".to_string(), |(at, t)| format!("\"{t}\" ({:.1} s ago)", at.elapsed().as_secs_f32()));
-            let [refused_sender, refused_long, refused_fast] = status.refused;
-            let line = format!(
-                "{:6.1} s | mocap {:5.1} Hz{} | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} \
-                 unconfirmed {} resyncs {} foreign {} | verbal bad {} refused {}/{}/{} (sender/long/fast)",
-                (now - start).as_secs_f32(),
-                status.rate_hz,
-                if status.stale { " STALE" } else { "" },
-                if status.tracked.is_empty() { "-".into() } else { status.tracked.join(",") },
-                if status.lost.is_empty() { "-".into() } else { status.lost.join(",") },
-                last,
-                s.malformed,
-                s.stale,
-                s.missed,
-                s.unconfirmed,
-                s.resyncs,
-                s.foreign,
-                status.verbal_malformed,
-                refused_sender,
-                refused_long,
-                refused_fast,
-            );
+            let line = format!("{:6.1} s | {}", (now - start).as_secs_f32(), feed.status());
             if tty { eprint!("\r{line}\x1b[K") } else { eprintln!("{line}") }
         }
     }

@@ -156,6 +156,13 @@ impl NavLayout {
     }
 }
 
+/// A policy's output (a goal in the robot's gravity-aligned frame) in the world; a goal that is not finite
+/// keeps the robot where it is.
+pub fn goal_in_world(world_from_base: &Pose, goal_in_base: [f32; 2]) -> Vec3 {
+    let g = if goal_in_base.iter().all(|v| v.is_finite()) { goal_in_base } else { [0.0, 0.0] };
+    yaw_frame(world_from_base).transform_point(Vec3::new(g[0], g[1], 0.0))
+}
+
 /// Every text a robot can hear, embedded, and the paraphrases training draws from.
 #[derive(Clone, Copy)]
 pub struct Vocabulary<'a> {

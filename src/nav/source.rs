@@ -1,14 +1,15 @@
 //! The navigation goal sources (DESIGN "The one loop"): the local expert, the policy, and DAgger's mixture
 //! of the two, each a [`GoalSource`] for the closed loop. They share [`EpisodeRobots`]: each robot's view
 //! of the episode (its cueing, its perception, its random stream), observed once per navigation step into
-//! one batch of rows, with the expert's label for each (what DAgger aggregates).
+//! one batch of rows, with the expert's label for each (what DAgger aggregates). [`LivePolicy`] is the
+//! policy driving one robot from live observations (`lure deploy`).
 
 use super::cueing::{Cueing, Timeline};
 use super::data::Dataset;
-use super::obs::{NavLayout, Perception, RobotView, Vocabulary};
+use super::obs::{NavLayout, NavObs, Perception, RobotView, Vocabulary, goal_in_world};
 use super::policy::NavPolicy;
 use crate::config::NavConfig;
-use crate::geom::{Pose, Vec3, yaw_frame};
+use crate::geom::{Pose, Vec3};
 use crate::locomotion::closed_loop::GoalSource;
 use crate::rng::Rng;
 use crate::sim::SimWorld;
@@ -112,8 +113,7 @@ impl<'a> EpisodeRobots<'a> {
     /// remembered as the robots' last goals.
     fn send(&mut self, goals_in_base: &[[f32; 2]], out: &mut [Option<Vec3>]) {
         for ((o, pose), g) in out.iter_mut().zip(&self.poses).zip(goals_in_base) {
-            let g = if g[0].is_finite() && g[1].is_finite() { *g } else { [0.0, 0.0] };
-            *o = Some(yaw_frame(pose).transform_point(Vec3::new(g[0], g[1], 0.0)));
+            *o = Some(goal_in_world(pose, *g));
         }
         self.last_goal.copy_from_slice(out);
     }
@@ -190,3 +190,32 @@ macro_rules! nav_source {
 }
 
 nav_source!(Expert, Policy, DaggerMix);
+
+/// The policy driving one robot from live observations (`lure deploy`): the same layout and forward pass as
+/// the rollouts, the goal it sent remembered as the next observation's previous goal.
+pub struct LivePolicy<'a> {
+    policy: &'a NavPolicy,
+    row: Vec<f32>,
+    /// The goal sent last navigation period, world frame (none while standing).
+    pub last_goal: Option<Vec3>,
+}
+
+impl<'a> LivePolicy<'a> {
+    pub fn new(policy: &'a NavPolicy) -> Self {
+        Self { policy, row: Vec::new(), last_goal: None }
+    }
+
+    /// The goal for `obs` (its previous goal is this source's), world frame.
+    pub fn goal(&mut self, obs: NavObs) -> anyhow::Result<Vec3> {
+        let obs = NavObs { previous_goal_world: self.last_goal, ..obs };
+        self.policy.meta.layout.row(&obs, None, &mut self.row);
+        let g = goal_in_world(&obs.world_from_base, self.policy.predict(&self.row, 1)?[0]);
+        self.last_goal = Some(g);
+        Ok(g)
+    }
+
+    /// No command, or "stop": the robot stands, and the next goal has no previous one.
+    pub fn stand(&mut self) {
+        self.last_goal = None;
+    }
+}

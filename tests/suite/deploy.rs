@@ -31,10 +31,15 @@ fn the_estimator_tracks_the_true_state_through_a_mocap_dropout() {
 
 /// The project's NatNet server playing a synthetic person (subject 1's style) for `stream_for`, the robot's
 /// rigid body at Motive (0, 0.3, 0), i.e. ours (0, 0, 0.3).
-struct Person(lure::mocap::server::Server);
+pub(super) struct Person(lure::mocap::server::Server);
 
 impl Person {
-    fn start(at: lure::geom::Vec3, yaw: f32, gesture: lure::human::Gesture, stream_for: std::time::Duration) -> Self {
+    pub(super) fn start(
+        at: lure::geom::Vec3,
+        yaw: f32,
+        gesture: lure::human::Gesture,
+        stream_for: std::time::Duration,
+    ) -> Self {
         let person = lure::human::NatNetPerson {
             position: at,
             yaw,
@@ -46,13 +51,13 @@ impl Person {
         Self(lure::mocap::server::Server::start(person, 120.0, lure::mocap::natnet::Version::V4_1).unwrap())
     }
 
-    fn url(&self) -> String {
+    pub(super) fn url(&self) -> String {
         self.0.url()
     }
 }
 
 /// The `/lure/deploy` messages of a run's log, with their times, s.
-fn ticks(path: &std::path::Path) -> Vec<(f64, lure::log::DeployTickMsg)> {
+pub(super) fn ticks(path: &std::path::Path) -> Vec<(f64, lure::log::DeployTickMsg)> {
     let bytes = std::fs::read(path).unwrap();
     let mut out = Vec::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
@@ -154,9 +159,10 @@ fn deploy_sim_stands_when_the_stream_is_cut() {
 }
 
 /// `--robot dry-run`: no robot; the robot's pose comes from its rigid body in the stream, the loop runs
-/// and logs the joint targets it would send. `--robot go2` is refused with a clear error.
+/// and logs the joint targets it would send. `--robot go2` on an interface that does not exist is refused
+/// with an error naming it.
 #[test]
-fn deploy_dry_run_logs_what_it_would_send_and_go2_is_refused() {
+fn deploy_dry_run_logs_what_it_would_send_and_go2_names_a_missing_interface() {
     let server = Person::start(
         lure::geom::Vec3::new(3.0, 0.0, 0.0),
         std::f32::consts::PI,
@@ -179,12 +185,13 @@ fn deploy_dry_run_logs_what_it_would_send_and_go2_is_refused() {
     let p = t.last().unwrap().1.estimate_position_m;
     assert!(p[0].abs() < 0.05 && p[1].abs() < 0.05 && (p[2] - 0.3).abs() < 0.05, "{p:?}");
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "go2:eth0", "--mocap", "natnet://127.0.0.1:9", "--out", out.to_str().unwrap()])
+        .args(["deploy", "--robot", "go2:nosuch0", "--mocap", "natnet://127.0.0.1:9", "--out", out.to_str().unwrap()])
         .current_dir(repo())
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("Go2 DDS bridge is not built"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("go2:nosuch0: no such network interface"), "{err}");
 }
 
 /// `lure bench deploy --json`: per stage and end to end, p50 / p99 / max in the key names.
@@ -247,8 +254,11 @@ fn go2_low_cmd_bytes_and_crc_match_unitree_s_sdk() {
     let mut lines = String::new();
     for k in 0..20 {
         let targets: [f32; 12] = std::array::from_fn(|i| 0.05 * (i as f32) - 0.3 * k as f32);
-        let c =
-            if k % 5 == 4 { LowCmd::damping(1.0) } else { LowCmd::from_targets(&targets, 40.0, 1.0 + k as f32 * 0.1) };
+        let c = if k % 5 == 4 {
+            LowCmd::damping(1.0)
+        } else {
+            LowCmd::from_targets(&targets, &lure::deploy::go2::Gains::per_kind([40.0; 3], [1.0 + k as f32 * 0.1; 3]))
+        };
         lines.push_str(&c.to_bytes().iter().map(|b| format!("{b:02x}")).collect::<String>());
         lines.push('\n');
     }

@@ -2,6 +2,7 @@ mod cli;
 mod collect;
 mod config;
 mod deploy;
+mod go2;
 mod log;
 mod mocap;
 mod nav;
