@@ -40,7 +40,8 @@ pub struct Args {
     /// How Motive streams frames.
     #[arg(long, value_enum, default_value_t = Mode::Multicast)]
     pub natnet_mode: Mode,
-    /// Live: verbal commands from `stdin` (one per line, stamped at Enter), `udp://ADDR:PORT` (text lines), or `none`.
+    /// Live: verbal commands from `stdin` (one per line, stamped at Enter), `udp://ADDR:PORT` (text lines),
+    /// `wav:FILE` (a recording played in real time through Silero VAD and Whisper; configs/speech.toml), or `none`.
     #[arg(long, default_value = "stdin")]
     pub verbal: VerbalSpec,
     /// Live: where the robot's state comes from.
@@ -206,7 +207,7 @@ fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
 }
 
 fn live(a: Args, url: &str, scenario: Scenario) -> anyhow::Result<ExitCode> {
-    let sets = a.setup.overrides(&["robot", "sim", "scene", "mocap", "tracker"])?;
+    let sets = a.setup.overrides(&["robot", "sim", "scene", "mocap", "tracker", "speech"])?;
     let loaded = config::load::<MocapConfig>(a.mocap_config.as_deref(), &sets.of("mocap"))?;
     let cfg = loaded.value;
     let setup = a.setup.load(&sets)?;
@@ -226,7 +227,8 @@ fn live(a: Args, url: &str, scenario: Scenario) -> anyhow::Result<ExitCode> {
         source.info.natnet_version,
         loaded.source.describe()
     );
-    let verbal = verbal::start(&a.verbal, &cfg.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
+    let speech = config::load::<crate::config::SpeechConfig>(None, &sets.of("speech"))?.value;
+    let verbal = verbal::start(&a.verbal, &cfg.verbal, &speech).with_context(|| format!("--verbal {:?}", a.verbal))?;
     let info = SessionInfo::new(
         SessionSource::Live,
         &a.subject,

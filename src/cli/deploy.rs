@@ -68,7 +68,8 @@ pub struct Args {
     /// How Motive streams frames.
     #[arg(long, value_enum, default_value_t = Mode::Multicast)]
     pub natnet_mode: Mode,
-    /// Verbal commands: `stdin`, `udp://ADDR:PORT` (text lines) or `none`.
+    /// Verbal commands: `stdin`, `udp://ADDR:PORT` (text lines), `wav:FILE` (a recording played in real time
+    /// through Silero VAD and Whisper; configs/speech.toml) or `none`.
     #[arg(long, default_value = "stdin")]
     pub verbal: VerbalSpec,
     /// The robot: `sim` (real-time simulator through simulated sensors), `dry-run`, or `go2[:IFACE]`.
@@ -95,7 +96,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<ExitCode> {
-    let sets = Overrides::parse(&a.sets, &["robot", "sim", "scene", "mocap", "deploy", "tracker"])?;
+    let sets = Overrides::parse(&a.sets, &["robot", "sim", "scene", "mocap", "deploy", "tracker", "speech"])?;
     let setup = crate::sim::Setup::load(a.robot_config.as_deref(), a.sim_config.as_deref(), &a.scene, &sets)?;
     let cfg = config::load::<DeployConfig>(a.deploy_config.as_deref(), &sets.of("deploy"))?.value;
     let mocap_cfg = config::load::<MocapConfig>(a.mocap_config.as_deref(), &sets.of("mocap"))?.value;
@@ -129,7 +130,9 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
     }
     eprintln!("connecting to {} ({:?}) ...", a.mocap, a.natnet_mode);
     let mut mocap = NatNetClient::connect(&a.mocap, a.natnet_mode, &mocap_cfg)?;
-    let verbal = verbal::start(&a.verbal, &mocap_cfg.verbal).with_context(|| format!("--verbal {:?}", a.verbal))?;
+    let speech = config::load::<crate::config::SpeechConfig>(None, &sets.of("speech"))?.value;
+    let verbal =
+        verbal::start(&a.verbal, &mocap_cfg.verbal, &speech).with_context(|| format!("--verbal {:?}", a.verbal))?;
     let info = SessionInfo::new(
         SessionSource::Live,
         "deploy",

@@ -26,6 +26,7 @@ mod nav_common;
 mod sim;
 mod train;
 mod train_nav;
+mod transcribe;
 
 pub use common::SetupArgs;
 
@@ -63,6 +64,8 @@ pub enum Command {
     /// The runtime next to the robot: live mocap and verbal commands in, goals, velocity commands and joint
     /// targets out (to the real-time simulator, or a dry run).
     Deploy(deploy::Args),
+    /// A recording through the speech path (Silero VAD, Whisper): what was said, when, how surely.
+    Transcribe(transcribe::Args),
     /// Show resolved configs.
     #[command(subcommand)]
     Config(config::ConfigCmd),
@@ -86,5 +89,6 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Deploy(a) => deploy::run(a),
         Command::Eval(e) => eval::run(e),
         Command::Train(t) => train::run(t),
+        Command::Transcribe(a) => transcribe::run(a),
     }
 }

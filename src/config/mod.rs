@@ -15,6 +15,7 @@ mod planner;
 mod robot;
 mod scene;
 mod sim;
+mod speech;
 mod synthetic;
 mod tracker;
 
@@ -27,6 +28,7 @@ pub use planner::PlannerConfig;
 pub use robot::{Actuation, CollisionConfig, PdConfig, RobotConfig, SpawnConfig};
 pub use scene::{GroundConfig, HeightfieldConfig, ObstacleConfig, SceneConfig};
 pub use sim::{GridConfig, JointModel, PatternConfig, RandomizationConfig, SimConfig};
+pub use speech::{AsrConfig, SpeechConfig, VadConfig};
 pub use synthetic::{RodLead, SyntheticConfig};
 pub use tracker::{CurriculumConfig, GaitPrior, PpoConfig, RewardScales, TrackerTrainConfig, TrainStage};
 
@@ -285,6 +287,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (NavConfig::NAME, NavConfig::DEFAULT_PATH),
     (SyntheticConfig::NAME, SyntheticConfig::DEFAULT_PATH),
     (DeployConfig::NAME, DeployConfig::DEFAULT_PATH),
+    (SpeechConfig::NAME, SpeechConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -303,6 +306,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         NavConfig::NAME => render::<NavConfig>(path, sets),
         SyntheticConfig::NAME => render::<SyntheticConfig>(path, sets),
         DeployConfig::NAME => render::<DeployConfig>(path, sets),
+        SpeechConfig::NAME => render::<SpeechConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

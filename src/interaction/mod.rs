@@ -5,6 +5,8 @@ pub mod gesture;
 pub use gesture::{GESTURE_DIM, gesture_command};
 pub mod bert;
 pub mod encoder;
+pub mod grounding;
 pub mod paraphrase;
+pub mod speech;
 pub mod text;
 pub mod verbal;

@@ -5,7 +5,8 @@
 //! senders, no command longer than `max_chars`, at most `max_per_s` a second, control characters removed
 //! before anything is logged or printed; every refusal is counted.
 
-use crate::config::VerbalLimits;
+use crate::config::{SpeechConfig, VerbalLimits};
+use crate::interaction::speech::{self, Recogniser, audio};
 use std::io::BufRead;
 use std::net::{IpAddr, SocketAddr, ToSocketAddrs, UdpSocket};
 use std::sync::Arc;
@@ -18,6 +19,8 @@ use std::time::{Duration, Instant};
 pub enum VerbalSpec {
     Stdin,
     Udp(SocketAddr),
+    /// A recording played in real time through the speech path (VAD, Whisper).
+    Wav(std::path::PathBuf),
     None,
 }
 
@@ -27,10 +30,11 @@ impl std::str::FromStr for VerbalSpec {
         match s {
             "stdin" | "-" => Ok(Self::Stdin),
             "none" => Ok(Self::None),
+            _ if s.starts_with("wav:") => Ok(Self::Wav(s["wav:".len()..].into())),
             _ => {
                 let addr = s
                     .strip_prefix("udp://")
-                    .ok_or_else(|| format!("`{s}`: expected stdin, none or udp://ADDR:PORT"))?;
+                    .ok_or_else(|| format!("`{s}`: expected stdin, none, udp://ADDR:PORT or wav:FILE"))?;
                 let a = addr
                     .to_socket_addrs()
                     .map_err(|e| format!("`{s}`: {e}"))?
@@ -46,6 +50,16 @@ impl std::str::FromStr for VerbalSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub enum VerbalEvent {
     Line(Instant, String),
+    /// A command heard by the speech recogniser: when its segment started and ended, how sure it was.
+    Heard {
+        at: Instant,
+        text: String,
+        start: Instant,
+        end: Instant,
+        confidence: f32,
+    },
+    /// A speech segment the recogniser judged not speech.
+    NotSpeech,
     /// A datagram that was not UTF-8 text.
     Malformed,
     /// A command refused, and why.
@@ -118,9 +132,10 @@ impl Drop for VerbalInput {
     }
 }
 
-/// Starts reading `spec` on a thread under `limits`. For UDP, the socket is bound before this returns. (A
-/// thread blocked on standard input ends with the process.)
-pub fn start(spec: &VerbalSpec, limits: &VerbalLimits) -> std::io::Result<VerbalInput> {
+/// Starts reading `spec` on a thread under `limits`. For UDP, the socket is bound before this returns; for
+/// speech, the models are loaded and the recording read (errors name the file). (A thread blocked on
+/// standard input ends with the process.)
+pub fn start(spec: &VerbalSpec, limits: &VerbalLimits, speech: &SpeechConfig) -> anyhow::Result<VerbalInput> {
     let (tx, rx) = channel();
     let stop = Arc::new(AtomicBool::new(false));
     let mut gate = Gate::new(limits);
@@ -147,8 +162,70 @@ pub fn start(spec: &VerbalSpec, limits: &VerbalLimits) -> std::io::Result<Verbal
             let stop = stop.clone();
             std::thread::spawn(move || udp_loop(socket, &allow, gate, tx, &stop));
         }
+        VerbalSpec::Wav(path) => {
+            let samples = audio::read_wav_16k(path)?;
+            let recogniser = Recogniser::load(speech)?;
+            let stop = stop.clone();
+            std::thread::spawn(move || speech_loop(&samples, recogniser, gate, tx, &stop));
+        }
     }
     Ok(VerbalInput { rx, stop })
+}
+
+/// Plays 16 kHz samples in real time (each chunk when its last sample would have arrived) through the
+/// recogniser; each utterance through the gate's limits.
+fn speech_loop(samples: &[f32], mut r: Recogniser, mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
+    let t0 = Instant::now();
+    let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
+    let mut send = |heard: Vec<speech::Utterance>, rejected: u64| -> bool {
+        for _ in 0..rejected {
+            if tx.send(VerbalEvent::NotSpeech).is_err() {
+                return false;
+            }
+        }
+        for u in heard {
+            let e = match gate.admit(Instant::now(), &u.text) {
+                Some(VerbalEvent::Line(now, text)) => VerbalEvent::Heard {
+                    at: now,
+                    text,
+                    start: at(u.start_s),
+                    end: at(u.end_s),
+                    confidence: u.confidence,
+                },
+                Some(other) => other,
+                None => continue,
+            };
+            if tx.send(e).is_err() {
+                return false;
+            }
+        }
+        true
+    };
+    let mut rejected = 0;
+    for (k, chunk) in samples.chunks(speech::vad::CHUNK).enumerate() {
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let due = at(((k + 1) * speech::vad::CHUNK) as f64 / f64::from(speech::audio::RATE));
+        std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        let heard = match r.push(chunk) {
+            Ok(h) => h,
+            Err(e) => {
+                eprintln!("\nspeech: {e:#}");
+                break;
+            }
+        };
+        let new_rejected = r.counts.rejected - rejected;
+        rejected = r.counts.rejected;
+        if !send(heard, new_rejected) {
+            return;
+        }
+    }
+    if let Ok(h) = r.finish() {
+        let new_rejected = r.counts.rejected - rejected;
+        send(h, new_rejected);
+    }
+    let _ = tx.send(VerbalEvent::Ended);
 }
 
 fn udp_loop(socket: UdpSocket, allow: &[IpAddr], mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {

@@ -5,7 +5,7 @@
 
 use crate::config::MocapConfig;
 use crate::interaction::verbal::{Refusal, VerbalEvent};
-use crate::log::{LogWriter, MocapFrameMsg};
+use crate::log::{LogWriter, MocapFrameMsg, VerbalMsg, VerbalSource};
 use crate::mocap::{MocapSource, Roles, roles, setup_problems};
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::{Duration, Instant};
@@ -43,6 +43,8 @@ pub struct Feed<'a> {
     pub last_command: Option<(Instant, String)>,
     pub commands: u64,
     verbal_malformed: u64,
+    /// Speech segments the recogniser judged not speech.
+    not_speech: u64,
     /// Verbal commands refused: from a sender not allowed, too long, too fast.
     refused: [u64; 3],
 }
@@ -76,6 +78,7 @@ impl<'a> Feed<'a> {
             last_command: None,
             commands: 0,
             verbal_malformed: 0,
+            not_speech: 0,
             refused: [0; 3],
         }
     }
@@ -163,6 +166,20 @@ impl<'a> Feed<'a> {
                     self.commands += 1;
                     new.push((at, text));
                 }
+                Ok(VerbalEvent::Heard { at, text, start, end, confidence }) => {
+                    let v = VerbalMsg {
+                        text: text.clone(),
+                        start_ns: self.since(start),
+                        end_ns: self.since(end),
+                        source: VerbalSource::Asr,
+                        confidence,
+                    };
+                    writer.verbal(self.since(at), &v)?;
+                    self.last_command = Some((at, text.clone()));
+                    self.commands += 1;
+                    new.push((at, text));
+                }
+                Ok(VerbalEvent::NotSpeech) => self.not_speech += 1,
                 Ok(VerbalEvent::Malformed) => self.verbal_malformed += 1,
                 Ok(VerbalEvent::Refused(why)) => {
                     self.refused[match why {
@@ -214,7 +231,7 @@ impl<'a> Feed<'a> {
         let [refused_sender, refused_long, refused_fast] = self.refused;
         format!(
             "mocap {:5.1} Hz{} | tracked {} | lost {} | last command {} | malformed {} stale {} missed {} \
-             unconfirmed {} resyncs {} foreign {} | verbal bad {} refused {}/{}/{} (sender/long/fast)",
+             unconfirmed {} resyncs {} foreign {} | verbal bad {} refused {}/{}/{} (sender/long/fast) not speech {}",
             self.rate_hz,
             if self.stale { " STALE" } else { "" },
             if tracked.is_empty() { "-".into() } else { tracked.join(",") },
@@ -230,6 +247,7 @@ impl<'a> Feed<'a> {
             refused_sender,
             refused_long,
             refused_fast,
+            self.not_speech,
         )
     }
 }

@@ -35,6 +35,7 @@ fn every_config_file_parses_and_round_trips() {
                 "configs/nav.toml" => round_trip::<lure::config::NavConfig>(&path),
                 "configs/synthetic.toml" => round_trip::<lure::config::SyntheticConfig>(&path),
                 "configs/deploy.toml" => round_trip::<lure::config::DeployConfig>(&path),
+                "configs/speech.toml" => round_trip::<lure::config::SpeechConfig>(&path),
                 r if r.starts_with("configs/scenes/") => round_trip::<SceneConfig>(&path),
                 other => panic!("{other}: no config type known for this file; add it to this test"),
             }
@@ -76,6 +77,7 @@ fn defaults_equal_the_shipped_files() {
     default_is_the_file::<NavConfig>(none);
     default_is_the_file::<SyntheticConfig>(none);
     default_is_the_file::<lure::config::DeployConfig>(none);
+    default_is_the_file::<lure::config::SpeechConfig>(none);
     // The flat scene is the scene default.
     default_is_the_file::<SceneConfig>(none);
     // Every config is listed above.

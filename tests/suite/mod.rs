@@ -10,6 +10,7 @@ mod physics;
 mod robot;
 mod scene;
 mod sensing;
+mod speech;
 mod structure;
 mod text;
 mod train;
