@@ -24,6 +24,9 @@ pub enum Bench {
     Estimator(super::bench_estimator::EstimatorArgs),
     /// The deploy runtime: each stage's latency (p50 / p99 / max) and a mocap datagram's to the joint targets.
     Deploy(super::bench_deploy::DeployBenchArgs),
+    /// Speech in: espeak-ng recordings of every command's paraphrases, clean and in noise, through Silero
+    /// VAD and Whisper: segments, word error rate, commands understood, latency, real-time factor.
+    Speech(super::bench_speech::SpeechBenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -77,6 +80,7 @@ pub fn run(b: Bench) -> anyhow::Result<ExitCode> {
         Bench::Text(a) => super::bench_text::run(a),
         Bench::Estimator(a) => super::bench_estimator::run(a),
         Bench::Deploy(a) => super::bench_deploy::run(a),
+        Bench::Speech(a) => super::bench_speech::run(a),
     }
 }
 

@@ -13,6 +13,7 @@ macro_rules! outln {
 mod bench;
 mod bench_deploy;
 mod bench_estimator;
+mod bench_speech;
 mod bench_text;
 mod collect;
 mod common;

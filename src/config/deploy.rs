@@ -27,6 +27,24 @@ pub struct DeployConfig {
     pub sim_sensors: SimSensorsConfig,
     /// The Unitree Go2 over DDS (`--robot go2[:IFACE]`).
     pub go2: Go2Config,
+    /// Which command a verbal input means.
+    pub grounding: GroundingConfig,
+}
+
+/// A verbal input (typed or heard) is taken as the command whose paraphrase it is nearest in the text
+/// encoder's space; below the floor it is not understood (logged; the command in force stays).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GroundingConfig {
+    /// Cosine similarity to the nearest paraphrase below which an input is not understood. Default 0.5.
+    /// 0: every input is understood as its nearest command.
+    pub floor: f32,
+}
+
+impl Default for GroundingConfig {
+    fn default() -> Self {
+        Self { floor: 0.5 }
+    }
 }
 
 /// The Unitree Go2's low-level bridge: DDS, the command rate, the motors' gains, start-up timeouts.
@@ -165,6 +183,7 @@ impl Default for DeployConfig {
             estimator: EstimatorConfig::default(),
             sim_sensors: SimSensorsConfig::default(),
             go2: Go2Config::default(),
+            grounding: GroundingConfig::default(),
         }
     }
 }
@@ -264,6 +283,7 @@ impl ConfigFile for DeployConfig {
         in_range("go2.damping_kd_nm_s_per_rad", f64::from(g.damping_kd_nm_s_per_rad), 0.0, 20.0, "N m s/rad")?;
         in_range("go2.first_state_timeout_s", f64::from(g.first_state_timeout_s), 0.1, 60.0, "seconds")?;
         in_range("go2.release_timeout_s", f64::from(g.release_timeout_s), 0.1, 120.0, "seconds")?;
+        in_range("grounding.floor", f64::from(self.grounding.floor), 0.0, 1.0, "a cosine similarity")?;
         Ok(())
     }
 }

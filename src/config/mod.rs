@@ -19,7 +19,9 @@ mod speech;
 mod synthetic;
 mod tracker;
 
-pub use deploy::{DeployConfig, EstimatorConfig, Go2Config, LimitsConfig, SimSensorsConfig, WatchdogConfig};
+pub use deploy::{
+    DeployConfig, EstimatorConfig, Go2Config, GroundingConfig, LimitsConfig, SimSensorsConfig, WatchdogConfig,
+};
 pub use mocap::{
     BodyMapping, BoneCoordinates, HumanMapping, MocapConfig, ObstacleMapping, ObstacleShape, UpAxis, VerbalLimits,
 };

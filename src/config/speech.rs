@@ -29,7 +29,8 @@ pub struct VadConfig {
     pub neg_threshold: f32,
     /// Segments shorter than this are dropped, s. Default 0.25 (Silero's).
     pub min_speech_s: f32,
-    /// A segment ends after this much silence, s. Default 0.3 (a command's words are said with short gaps).
+    /// A segment ends after this much silence, s. Default 0.15 (a command's words are said with short gaps;
+    /// longer waits add to the latency).
     pub min_silence_s: f32,
     /// Each segment is padded by this on both sides, s. Default 0.1.
     pub speech_pad_s: f32,
@@ -41,8 +42,8 @@ pub struct VadConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AsrConfig {
-    /// The audio context the encoder sees, s (Whisper's is 30; shorter is faster, the segment and silence
-    /// fill it). Default 30.
+    /// The audio context the encoder sees at least, s (Whisper's is 30; shorter is faster; a longer segment
+    /// gets what it needs). Default 4.
     pub window_s: f32,
     /// Tokens decoded at most per segment. Default 32.
     pub max_tokens: usize,
@@ -51,7 +52,16 @@ pub struct AsrConfig {
     pub no_speech_threshold: f32,
     /// Default -1 (Whisper's).
     pub logprob_threshold: f32,
+    /// Text given to the decoder as what came before (Whisper's prompt): the session's vocabulary, which
+    /// biases it toward the commands' words. Default: the seven commands. "": none.
+    pub prompt: String,
+    /// Added to the logits of every token of the commands' paraphrases (`data/paraphrases.toml`) at each
+    /// step: a bias toward the session's vocabulary. Default 2.
+    pub vocabulary_bias: f32,
 }
+
+/// The seven commands, as Whisper's prompt.
+pub const DEFAULT_PROMPT: &str = "Stop. Go there. Come here. Follow me. Come around. Jump over. Zigzag.";
 
 impl Default for SpeechConfig {
     fn default() -> Self {
@@ -70,7 +80,7 @@ impl Default for VadConfig {
             threshold: 0.5,
             neg_threshold: 0.35,
             min_speech_s: 0.25,
-            min_silence_s: 0.3,
+            min_silence_s: 0.15,
             speech_pad_s: 0.1,
             max_speech_s: 8.0,
         }
@@ -79,7 +89,14 @@ impl Default for VadConfig {
 
 impl Default for AsrConfig {
     fn default() -> Self {
-        Self { window_s: 30.0, max_tokens: 32, no_speech_threshold: 0.6, logprob_threshold: -1.0 }
+        Self {
+            window_s: 4.0,
+            max_tokens: 32,
+            no_speech_threshold: 0.6,
+            logprob_threshold: -1.0,
+            prompt: DEFAULT_PROMPT.into(),
+            vocabulary_bias: 2.0,
+        }
     }
 }
 
@@ -109,6 +126,10 @@ impl ConfigFile for SpeechConfig {
         in_range("asr.max_tokens", a.max_tokens as f64, 1.0, 224.0, "tokens")?;
         in_range("asr.no_speech_threshold", f64::from(a.no_speech_threshold), 0.0, 1.0, "a probability")?;
         in_range("asr.logprob_threshold", f64::from(a.logprob_threshold), -100.0, 0.0, "a log-probability")?;
+        in_range("asr.vocabulary_bias", f64::from(a.vocabulary_bias), 0.0, 20.0, "logits")?;
+        if a.prompt.chars().count() > 400 {
+            return Err(("asr.prompt".into(), "longer than 400 characters (Whisper's context is 448 tokens)".into()));
+        }
         Ok(())
     }
 }

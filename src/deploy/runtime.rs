@@ -14,6 +14,8 @@ use super::robot::{JointCommand, Robot};
 use super::safety::{Health, Mode, Safety};
 use crate::config::{DeployConfig, MocapConfig, PlannerConfig};
 use crate::geom::Vec3;
+use crate::interaction::grounding::Grounding;
+use crate::interaction::paraphrase::Paraphrases;
 use crate::interaction::text::CachedEncoder;
 use crate::interaction::verbal::VerbalEvent;
 use crate::live::Feed;
@@ -78,14 +80,14 @@ pub fn run(
     let cfg = d.cfg;
     let sim = &d.setup.sim_cfg;
     let standing = d.setup.robot_cfg.standing_rad();
+    // Every paraphrase embedded once, before the session's clock starts (a second or so).
+    let grounding = Grounding::new(d.encoder.encoder(), &Paraphrases::load(None)?)?;
     let start = Instant::now();
     let since = |t: Instant| t.saturating_duration_since(start).as_nanos() as u64;
     let control_dt = Duration::from_secs_f64(1.0 / f64::from(cfg.control_hz));
     let nav_every = cfg.control_periods_per_nav();
     let deadline_end = duration_s.map(|s| start + Duration::from_secs_f64(s.clamp(0.0, crate::config::MAX_SESSION_S)));
     let mut feed = Feed::new(&mut *inputs.mocap, inputs.verbal, d.mocap_cfg, start, false, true);
-    // The first reading: where the robot is, for the ramp and the estimator.
-    let first = d.robot.read()?;
     // The robot's start pose: its own mocap (sim) or its rigid body in the stream, waited for up to 2 s.
     let start_pose = if d.robot.own_mocap() {
         d.robot.advance(0.05, 100)?;
@@ -108,7 +110,11 @@ pub fn run(
         );
     };
     let mut est = Estimator::new(&cfg.estimator, LegKinematics::new(d.setup.model.clone()), start_pose);
-    let mut safety = Safety::new(cfg, &d.setup.model, standing, first.proprio.joint_pos_rad, 0.0);
+    // The start sequence runs from the robot's joints as they are now, from now (the wait for the robot's
+    // pose may have taken a while).
+    let first = d.robot.read()?;
+    let mut safety =
+        Safety::new(cfg, &d.setup.model, standing, first.proprio.joint_pos_rad, start.elapsed().as_secs_f64());
     d.tracker.reset();
     let mut summary = Summary::default();
     let mut next_tick = start;
@@ -127,8 +133,29 @@ pub fn run(
         // Inputs, until the next deadline.
         let wait = next_tick.saturating_duration_since(Instant::now());
         feed.poll_mocap(wait.min(Duration::from_millis(5)), writer)?;
-        if let Some((at, text)) = feed.poll_verbal(writer)?.pop() {
-            command_in_force = Some((text, at));
+        for (at, text) in feed.poll_verbal(writer)? {
+            // What the input means: its nearest command, or not understood (the command in force stays).
+            let u = grounding.understand_embedding(&d.encoder.embed(Some(&text))?, cfg.grounding.floor);
+            match u.command {
+                Some(c) => {
+                    if c != text {
+                        let msg = format!("\"{text}\" understood as \"{c}\" (similarity {:.2})", u.similarity);
+                        writer.event(since(at), 1, "deploy/understood", &msg)?;
+                    }
+                    command_in_force = Some((c, at));
+                }
+                None => {
+                    let msg = format!(
+                        "\"{text}\" not understood (nearest \"{}\", similarity {:.2} < {}); {} stays in force",
+                        u.nearest,
+                        u.similarity,
+                        cfg.grounding.floor,
+                        command_in_force.as_ref().map_or("no command".to_string(), |(c, _)| format!("\"{c}\""))
+                    );
+                    eprintln!("\n{msg}");
+                    writer.event(since(at), 3, "deploy/not-understood", &msg)?;
+                }
+            }
         }
         let now = Instant::now();
         if now < next_tick {

@@ -42,13 +42,41 @@ impl Grounding {
 
     /// The command `text` means, if any paraphrase is at least `floor` similar.
     pub fn understand(&self, enc: &dyn TextEncoder, text: &str, floor: f32) -> Result<Understood, TextError> {
-        let v = unit(enc.embed_batch(&[text])?.remove(0));
+        Ok(self.understand_embedding(&enc.embed_batch(&[text])?.remove(0), floor))
+    }
+
+    /// The same from the utterance's embedding (by the encoder this was built with).
+    pub fn understand_embedding(&self, embedding: &[f32], floor: f32) -> Understood {
+        let v = unit(embedding.to_vec());
         let (k, s) = self
             .anchors
             .iter()
             .map(|(k, a)| (*k, a.iter().zip(&v).map(|(x, y)| x * y).sum::<f32>()))
             .fold((0, f32::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b });
         let nearest = self.commands.get(k).cloned().unwrap_or_default();
-        Ok(Understood { command: (s >= floor).then(|| nearest.clone()), nearest, similarity: s })
+        Understood { command: (s >= floor).then(|| nearest.clone()), nearest, similarity: s }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slips_and_free_wordings_find_their_command_and_nonsense_none() {
+        let enc = crate::interaction::text::MiniLm::new().unwrap();
+        let g = Grounding::new(&enc, &Paraphrases::load(None).unwrap()).unwrap();
+        for (said, meant) in [
+            ("come hear", "come here"),
+            ("Come here.", "come here"),
+            ("go they're", "go there"),
+            ("jump over the marks", "jump over"),
+            ("follow me please buddy", "follow me"),
+        ] {
+            let u = g.understand(&enc, said, 0.5).unwrap();
+            assert_eq!(u.command.as_deref(), Some(meant), "{said}: {u:?}");
+        }
+        let u = g.understand(&enc, "the weather is nice today", 0.5).unwrap();
+        assert_eq!(u.command, None, "{u:?}");
     }
 }

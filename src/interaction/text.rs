@@ -129,6 +129,11 @@ impl CachedEncoder {
         self.inner.identity()
     }
 
+    /// The encoder itself (uncached).
+    pub fn encoder(&self) -> &dyn TextEncoder {
+        self.inner.as_ref()
+    }
+
     pub fn dim(&self) -> usize {
         self.inner.dim()
     }

@@ -287,13 +287,13 @@ mod tests {
 
     #[test]
     fn udp_lines_arrive_and_garbage_is_flagged() {
-        let rx = start(&"udp://127.0.0.1:0".parse().unwrap(), &VerbalLimits::default());
+        let rx = start(&"udp://127.0.0.1:0".parse().unwrap(), &VerbalLimits::default(), &SpeechConfig::default());
         // Port 0 cannot be sent to; bind our own to learn the port.
         drop(rx);
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = sock.local_addr().unwrap();
         drop(sock);
-        let rx = start(&VerbalSpec::Udp(addr), &VerbalLimits::default()).unwrap();
+        let rx = start(&VerbalSpec::Udp(addr), &VerbalLimits::default(), &SpeechConfig::default()).unwrap();
         let out = UdpSocket::bind("127.0.0.1:0").unwrap();
         out.send_to(b"go there\njump over\n", addr).unwrap();
         out.send_to(&[0xff, 0xfe, 0x00], addr).unwrap();
@@ -312,7 +312,7 @@ mod tests {
         drop(rx);
         let deadline = Instant::now() + Duration::from_secs(3);
         let rx = loop {
-            match start(&VerbalSpec::Udp(addr), &limits) {
+            match start(&VerbalSpec::Udp(addr), &limits, &SpeechConfig::default()) {
                 Ok(r) => break r,
                 Err(e) if Instant::now() > deadline => panic!("{e}"),
                 Err(_) => std::thread::sleep(Duration::from_millis(50)),
@@ -328,7 +328,7 @@ mod tests {
         let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
         let addr = sock.local_addr().unwrap();
         drop(sock);
-        let input = start(&VerbalSpec::Udp(addr), &VerbalLimits::default()).unwrap();
+        let input = start(&VerbalSpec::Udp(addr), &VerbalLimits::default(), &SpeechConfig::default()).unwrap();
         assert!(UdpSocket::bind(addr).is_err(), "the reader holds the port");
         drop(input);
         let deadline = Instant::now() + Duration::from_secs(3);

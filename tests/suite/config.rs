@@ -81,7 +81,7 @@ fn defaults_equal_the_shipped_files() {
     // The flat scene is the scene default.
     default_is_the_file::<SceneConfig>(none);
     // Every config is listed above.
-    assert_eq!(config::KNOWN.len(), 9);
+    assert_eq!(config::KNOWN.len(), 10);
 }
 
 #[test]

@@ -331,3 +331,98 @@ fn go2_low_state_packed_by_unitree_s_sdk_reads_back() {
     assert!(matches!(lure::deploy::go2::LowState::from_bytes(&bad), Err(lure::deploy::go2::Go2Error::Crc { .. })));
     assert!(lure::deploy::go2::LowState::from_bytes(&bytes[..100]).is_err());
 }
+
+/// Speech in: a recording (3.5 s of silence, "come here" as espeak-ng says it, silence) played in real time
+/// through Silero VAD and Whisper as the verbal source; the robot comes, and the log holds the command
+/// as the recogniser heard it (`source: asr`, its start and end).
+#[test]
+fn deploy_sim_comes_here_when_told_aloud() {
+    use lure::interaction::speech::audio;
+    if lure::interaction::speech::Models::resolve(&lure::config::SpeechConfig::default()).is_err() {
+        assert!(std::env::var_os("LURE_REQUIRE_SPEECH_MODELS").is_none(), "the speech models are required here");
+        return;
+    }
+    let person = lure::geom::Vec3::new(3.0, 0.5, 0.0);
+    let yaw = (-person.y).atan2(-person.x);
+    let server = Person::start(person, yaw, lure::human::Gesture::Neutral, std::time::Duration::MAX);
+    let dir = tempfile::tempdir().unwrap();
+    let said = audio::read_wav_16k(&repo().join("tests/fixtures/speech/come_here.wav")).unwrap();
+    let mut x = vec![0.0f32; 16000 * 7 / 2];
+    x.extend(&said);
+    x.extend(vec![0.0f32; 16000 * 8]);
+    let wav = dir.path().join("said.wav");
+    audio::write_wav(&wav, &x, 16000).unwrap();
+    let out = dir.path().join("spoken.mcap");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["deploy", "--robot", "sim", "--mocap", &server.url(), "--natnet-mode", "unicast"])
+        .args(["--verbal", &format!("wav:{}", wav.display()), "--duration", "11", "--out", out.to_str().unwrap()])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    let s = lure::log::read_session(&out).unwrap();
+    assert_eq!(s.verbal.len(), 1, "{:?}: {err}", s.verbal);
+    let (_, v) = &s.verbal[0];
+    assert_eq!(v.source, lure::log::VerbalSource::Asr);
+    assert!(v.text.to_lowercase().contains("come"), "{v:?}");
+    // Said from 3.5 s to about 4.4 s of the recording, which starts playing when the verbal source starts,
+    // up to a second or so before the session's clock (the set-up between).
+    let (start, end) = (v.start_ns as f64 * 1e-9, v.end_ns as f64 * 1e-9);
+    assert!((2.0..4.0).contains(&start) && (0.5..1.5).contains(&(end - start)), "{start} - {end}");
+    let t = ticks(&out);
+    let target = person * ((person.length() - 0.7) / person.length());
+    let last = t.last().unwrap().1.true_position_m.unwrap();
+    let d = (lure::geom::Vec3::new(last[0], last[1], 0.0) - target).length();
+    eprintln!("come here (spoken): ended {d:.2} m from the come-here point");
+    assert!(d <= 1.0, "ended at {last:?}, {d:.2} m from {target:?}: {err}");
+}
+
+/// A recogniser's slip ("come hear") is understood as the command it means; nonsense is not understood
+/// (logged in `/lure/events`), and the command in force stays.
+#[test]
+fn deploy_understands_a_slip_and_logs_what_it_cannot() {
+    let server = Person::start(
+        lure::geom::Vec3::new(3.0, 0.0, 0.0),
+        std::f32::consts::PI,
+        lure::human::Gesture::Neutral,
+        std::time::Duration::MAX,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("slip.mcap");
+    let verbal = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["deploy", "--robot", "dry-run", "--mocap", &server.url(), "--natnet-mode", "unicast"])
+        .args(["--verbal", &format!("udp://127.0.0.1:{verbal}"), "--duration", "4", "--out", out.to_str().unwrap()])
+        .current_dir(repo())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(2000));
+    let talk = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    talk.send_to(b"come hear\n", ("127.0.0.1", verbal)).unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(600));
+    talk.send_to(b"the weather is nice today\n", ("127.0.0.1", verbal)).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    let bytes = std::fs::read(&out).unwrap();
+    let mut events = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == lure::log::topics::EVENTS {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            events.push(format!("{} {}", v["name"].as_str().unwrap_or(""), v["message"].as_str().unwrap_or("")));
+        }
+    }
+    assert!(
+        events
+            .iter()
+            .any(|e| e.starts_with("deploy/understood") && e.contains("\"come hear\" understood as \"come here\"")),
+        "{events:?}"
+    );
+    assert!(
+        events.iter().any(|e| e.starts_with("deploy/not-understood") && e.contains("\"come here\" stays in force")),
+        "{events:?}"
+    );
+}

@@ -125,3 +125,32 @@ fn broken_model_files_are_named() {
     let e = Recogniser::load(&cfg(&junk, &m.whisper)).err().unwrap();
     assert!(format!("{e:#}").contains("vad.safetensors"), "{e:#}");
 }
+
+/// `lure bench speech --json` at its smallest (one paraphrase per command, one noisy condition): every key.
+#[test]
+fn bench_speech_reports_each_condition() {
+    if models().is_none() {
+        return;
+    }
+    let espeak = std::process::Command::new("espeak-ng").arg("--version").output().is_ok_and(|o| o.status.success());
+    if !espeak {
+        assert!(std::env::var_os("LURE_REQUIRE_SPEECH_MODELS").is_none(), "espeak-ng is required here");
+        return;
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
+        .args(["bench", "speech", "--per-command", "1", "--snr-db", "10", "--quiet-s", "5", "--json"])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let c = v["conditions"].as_array().unwrap();
+    assert_eq!(c.len(), 4, "{v}");
+    for k in ["spoken", "segments", "heard", "phantom", "word_error_rate", "right_command", "real_time_factor"] {
+        assert!(c[0][k].is_number(), "{k}: {v}");
+    }
+    assert_eq!(c[0]["spoken"], 7);
+    // The seven commands themselves, clean: heard, and nothing heard in silence.
+    assert!(c[0]["heard"].as_u64().unwrap() >= 6, "{v}");
+    assert_eq!(c[2]["phantom"], 0);
+}

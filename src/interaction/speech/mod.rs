@@ -4,7 +4,9 @@
 //! `--verbal mic` and `lure transcribe` run.
 
 pub mod audio;
+pub mod bench;
 pub mod ct2;
+pub mod decoder;
 pub mod vad;
 pub mod whisper;
 
@@ -100,10 +102,15 @@ pub struct Recogniser {
 impl Recogniser {
     pub fn load(cfg: &SpeechConfig) -> anyhow::Result<Self> {
         let m = Models::resolve(cfg)?;
+        let vad = Vad::load(&m.vad)?;
+        let mut asr = Whisper::load(&m.whisper)?;
+        let p = crate::interaction::paraphrase::Paraphrases::load(None)?;
+        let phrases: Vec<&str> = p.commands().iter().flat_map(|c| p.of(c)).collect();
+        asr.set_vocabulary(&phrases)?;
         Ok(Self {
-            vad: Vad::load(&m.vad)?,
+            vad,
             segmenter: Segmenter::new(&cfg.vad, audio::RATE as usize),
-            asr: Whisper::load(&m.whisper)?,
+            asr,
             cfg: cfg.clone(),
             buf: Vec::new(),
             offset: 0,
@@ -115,6 +122,15 @@ impl Recogniser {
     /// The model files in use.
     pub fn describe(&self) -> String {
         format!("Silero VAD + Whisper from {}", self.asr.dir.display())
+    }
+
+    /// Forgets the stream (a new recording); the counts stay.
+    pub fn reset(&mut self) {
+        self.vad.reset();
+        self.segmenter = Segmenter::new(&self.cfg.vad, audio::RATE as usize);
+        self.buf.clear();
+        self.offset = 0;
+        self.partial.clear();
     }
 
     /// Whether a segment is open (speech going on).

@@ -1,10 +1,12 @@
 //! Whisper (paper IV-F: "transcribed using Whisper"), run by candle-transformers' Whisper model on weights
 //! read from a CTranslate2 directory (`model.bin`, `config.json`, `tokenizer.json`): the fused attention
 //! projections split back into query, key and value, the model's size read from its weights. Ours: the
-//! log-mel front end's filter bank (librosa's Slaney mel filters, as Whisper's are), the greedy decoding
-//! loop (no timestamps, Whisper's suppressed tokens), and Whisper's no-speech rule.
+//! log-mel front end (librosa's Slaney mel filters, as Whisper's are), the decoder with its key-value cache
+//! (`decoder.rs`), the greedy decoding loop (a prompt, no timestamps, Whisper's suppressed tokens, a cut
+//! where the output starts repeating itself), and Whisper's no-speech rule.
 
 use super::ct2::Ct2Model;
+use super::decoder::Decoder;
 use crate::config::AsrConfig;
 use anyhow::Context;
 use candle_core::{D, Device, IndexOp, Tensor};
@@ -96,16 +98,21 @@ impl LogMel {
 
 /// A loaded model.
 pub struct Whisper {
+    /// candle-transformers' model, for its audio encoder.
     model: Model,
+    decoder: Decoder,
     config: Config,
     tokenizer: tokenizers::Tokenizer,
     mel: LogMel,
     sot: u32,
+    start_of_prev: u32,
     eot: u32,
     no_timestamps: u32,
     no_speech: Option<u32>,
     suppress: Vec<u32>,
     suppress_begin: Vec<u32>,
+    /// The tokens of the session's vocabulary (`set_vocabulary`).
+    vocabulary: Vec<u32>,
     pub dir: PathBuf,
 }
 
@@ -179,6 +186,15 @@ impl Whisper {
         let tensors = hf_names(&m, &config).with_context(ctx)?;
         let vb = VarBuilder::from_tensors(tensors, candle_core::DType::F32, &Device::Cpu);
         let model = Model::load(&vb, config.clone()).with_context(ctx)?;
+        let decoder = Decoder::load(
+            vb.pp("model.decoder"),
+            config.vocab_size,
+            config.d_model,
+            config.max_target_positions,
+            config.decoder_attention_heads,
+            config.decoder_layers,
+        )
+        .with_context(ctx)?;
         let cfg_json = read_json(&dir.join("config.json"))?;
         let tok_path = dir.join("tokenizer.json");
         let tokenizer =
@@ -187,48 +203,74 @@ impl Whisper {
             |t: &str| tokenizer.token_to_id(t).ok_or_else(|| anyhow::anyhow!("{}: no token {t}", tok_path.display()));
         Ok(Self {
             sot: id(w::SOT_TOKEN)?,
+            start_of_prev: id("<|startofprev|>")?,
             eot: id(w::EOT_TOKEN)?,
             no_timestamps: id(w::NO_TIMESTAMPS_TOKEN)?,
             no_speech: w::NO_SPEECH_TOKENS.iter().find_map(|t| tokenizer.token_to_id(t)),
             suppress: ids(&cfg_json, "suppress_ids"),
             suppress_begin: ids(&cfg_json, "suppress_ids_begin"),
+            vocabulary: Vec::new(),
             mel: LogMel::new(config.num_mel_bins)?,
             model,
+            decoder,
             config,
             tokenizer,
             dir: dir.to_path_buf(),
         })
     }
 
+    /// The phrases whose tokens `asr.vocabulary_bias` favours (as said mid-sentence and at its start).
+    pub fn set_vocabulary(&mut self, phrases: &[&str]) -> anyhow::Result<()> {
+        let mut v = std::collections::BTreeSet::new();
+        for p in phrases {
+            let mut cap = p.chars();
+            let capital: String = cap.next().map(|c| c.to_uppercase().chain(cap).collect()).unwrap_or_default();
+            for form in [format!(" {p}"), format!(" {capital}"), capital.clone()] {
+                let e = self.tokenizer.encode(form, false).map_err(|e| anyhow::anyhow!("encoding {p:?}: {e}"))?;
+                v.extend(e.get_ids().iter().copied().filter(|t| *t < self.eot));
+            }
+        }
+        self.vocabulary = v.into_iter().collect();
+        Ok(())
+    }
+
     /// Transcribes 16 kHz mono samples (at most the window), greedily.
     pub fn transcribe(&mut self, samples: &[f32], cfg: &AsrConfig) -> anyhow::Result<Transcript> {
-        let t0 = std::time::Instant::now();
         // The encoder sees the segment and silence after it, at least `window_s` (an even number of frames,
         // at most its 30 s context).
         let need = samples.len() / w::HOP_LENGTH + 50;
         let frames = need.max((cfg.window_s * 100.0) as usize).min(2 * self.config.max_source_positions) & !1;
         let mel = self.mel.compute(samples, frames)?;
-        let t_mel = t0.elapsed();
         let features = self.model.encoder.forward(&mel, true)?;
-        let t_enc = t0.elapsed();
-        let mut tokens = vec![self.sot, self.no_timestamps];
+        // The prompt (what came before), then the start of the transcript, without timestamps.
+        let mut tokens = Vec::new();
+        if !cfg.prompt.is_empty() {
+            let enc = self
+                .tokenizer
+                .encode(format!(" {}", cfg.prompt.trim()), false)
+                .map_err(|e| anyhow::anyhow!("encoding the prompt: {e}"))?;
+            tokens.push(self.start_of_prev);
+            tokens.extend(enc.get_ids().iter().take(200));
+        }
+        tokens.extend([self.sot, self.no_timestamps]);
+        let first = tokens.len();
+        self.decoder.start(&features)?;
+        let hidden = self.decoder.step(&Tensor::new(tokens.as_slice(), &Device::Cpu)?.unsqueeze(0)?)?;
+        // The no-speech probability, at the start-of-transcript position (Whisper's).
+        let no_speech_prob = match self.no_speech {
+            Some(ns) => {
+                let at = self.decoder.logits(&hidden.narrow(0, first - 2, 1)?)?.i(0)?;
+                candle_nn::ops::softmax(&at, D::Minus1)?.i(ns as usize)?.to_scalar::<f32>()?
+            }
+            None => 0.0,
+        };
+        let mut logits = self.decoder.logits(&hidden.narrow(0, first - 1, 1)?)?;
         let mut sum_logprob = 0.0f32;
         let mut n = 0usize;
-        let mut no_speech_prob = 0.0f32;
         // About 6 tokens a second of speech at most (a command is a few words): a cap on runaway decoding.
         let cap = cfg.max_tokens.min(8 + (6.0 * samples.len() as f32 / w::SAMPLE_RATE as f32) as usize);
         for step in 0..cap {
-            let input = Tensor::new(tokens.as_slice(), &Device::Cpu)?.unsqueeze(0)?;
-            let hidden = self.model.decoder.forward(&input, &features, step == 0)?;
-            let logits = self.model.decoder.final_linear(&hidden.i((.., tokens.len() - 1..))?)?.i((0, 0))?;
-            if step == 0 {
-                // The no-speech probability, at the start-of-transcript position (Whisper's).
-                if let Some(ns) = self.no_speech {
-                    let first = self.model.decoder.final_linear(&hidden.i((.., 0..1))?)?.i((0, 0))?;
-                    no_speech_prob = candle_nn::ops::softmax(&first, D::Minus1)?.i(ns as usize)?.to_scalar::<f32>()?;
-                }
-            }
-            let mut l = logits.to_vec1::<f32>()?;
+            let mut l = logits.i(0)?.to_vec1::<f32>()?;
             for &t in &self.suppress {
                 if let Some(v) = l.get_mut(t as usize) {
                     *v = f32::NEG_INFINITY;
@@ -238,6 +280,13 @@ impl Whisper {
                 for &t in &self.suppress_begin {
                     if let Some(v) = l.get_mut(t as usize) {
                         *v = f32::NEG_INFINITY;
+                    }
+                }
+            }
+            if cfg.vocabulary_bias > 0.0 {
+                for &t in &self.vocabulary {
+                    if let Some(v) = l.get_mut(t as usize) {
+                        *v += cfg.vocabulary_bias;
                     }
                 }
             }
@@ -256,17 +305,16 @@ impl Whisper {
             }
             tokens.push(next as u32);
             // A loop (the same three tokens again, a short context's failure mode): cut at its start.
-            if let Some(cut) = repeat_start(&tokens[2..]) {
-                tokens.truncate(2 + cut);
+            if let Some(cut) = repeat_start(&tokens[first..]) {
+                tokens.truncate(first + cut);
                 break;
             }
-        }
-        if std::env::var_os("LURE_ASR_PROFILE").is_some() {
-            eprintln!("mel {:?} encoder {:?} decoder {:?} tokens {}", t_mel, t_enc - t_mel, t0.elapsed() - t_enc, n);
+            let hidden = self.decoder.step(&Tensor::new(&[next as u32], &Device::Cpu)?.unsqueeze(0)?)?;
+            logits = self.decoder.logits(&hidden)?;
         }
         let text = self
             .tokenizer
-            .decode(&tokens[2..], true)
+            .decode(&tokens[first..], true)
             .map_err(|e| anyhow::anyhow!("decoding tokens: {e}"))?
             .trim()
             .to_string();
