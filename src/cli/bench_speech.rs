@@ -68,9 +68,7 @@ fn measure(
     let quiet = vec![0.0f32; n];
     reports.push(bench::score(r, enc, g, "silence", &quiet, &[], &[])?);
     let loudest = a.snr_db.iter().copied().fold(f32::INFINITY, f32::min);
-    let level =
-        bench::mix(&x, &at, &noise, loudest).iter().zip(&x).map(|(m, s)| m - s).take(16000).map(|v| v * v).sum::<f32>();
-    let gain = (level / 16000.0).sqrt();
+    let gain = bench::noise_gain(&x, &at, loudest);
     let noise_only: Vec<f32> = (0..n).map(|i| gain * noise[i % noise.len()]).collect();
     reports.push(bench::score(r, enc, g, &format!("noise alone ({loudest} dB level)"), &noise_only, &[], &[])?);
     if a.json {

@@ -69,20 +69,35 @@ pub(super) fn ticks(path: &std::path::Path) -> Vec<(f64, lure::log::DeployTickMs
     out
 }
 
+/// `lure deploy --robot ROBOT` against `server` in unicast, with `--verbal VERBAL`, for `seconds`, into `out`.
+pub(super) fn deploy_cmd(
+    robot: &str,
+    server: &Person,
+    verbal: &str,
+    seconds: f32,
+    out: &std::path::Path,
+) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_lure"));
+    c.args(["deploy", "--robot", robot, "--mocap", &server.url(), "--natnet-mode", "unicast"])
+        .args(["--verbal", verbal, "--duration", &seconds.to_string(), "--out", out.to_str().unwrap()])
+        .current_dir(repo());
+    c
+}
+
+/// A person `x` m ahead of the robot, facing it, arms down, streamed until the test ends.
+pub(super) fn person_ahead(x: f32) -> Person {
+    Person::start(
+        lure::geom::Vec3::new(x, 0.0, 0.0),
+        std::f32::consts::PI,
+        lure::human::Gesture::Neutral,
+        std::time::Duration::MAX,
+    )
+}
+
 /// Runs `lure deploy --robot sim` against `server`, saying `command` over UDP at `say_at_s`.
 fn deploy(server: &Person, command: &str, say_at_s: f32, seconds: f32, out: &std::path::Path) -> std::process::Output {
     let verbal = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "sim", "--mocap", &server.url(), "--natnet-mode", "unicast"])
-        .args([
-            "--verbal",
-            &format!("udp://127.0.0.1:{verbal}"),
-            "--duration",
-            &seconds.to_string(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .current_dir(repo())
+    let child = deploy_cmd("sim", server, &format!("udp://127.0.0.1:{verbal}"), seconds, out)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -163,20 +178,10 @@ fn deploy_sim_stands_when_the_stream_is_cut() {
 /// with an error naming it.
 #[test]
 fn deploy_dry_run_logs_what_it_would_send_and_go2_names_a_missing_interface() {
-    let server = Person::start(
-        lure::geom::Vec3::new(3.0, 0.0, 0.0),
-        std::f32::consts::PI,
-        lure::human::Gesture::Neutral,
-        std::time::Duration::MAX,
-    );
+    let server = person_ahead(3.0);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("dry.mcap");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "dry-run", "--mocap", &server.url(), "--natnet-mode", "unicast"])
-        .args(["--verbal", "none", "--duration", "3", "--out", out.to_str().unwrap()])
-        .current_dir(repo())
-        .output()
-        .unwrap();
+    let o = deploy_cmd("dry-run", &server, "none", 3.0, &out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let t = ticks(&out);
     assert!(t.len() > 100, "{} ticks", t.len());
@@ -353,12 +358,7 @@ fn deploy_sim_comes_here_when_told_aloud() {
     let wav = dir.path().join("said.wav");
     audio::write_wav(&wav, &x, 16000).unwrap();
     let out = dir.path().join("spoken.mcap");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "sim", "--mocap", &server.url(), "--natnet-mode", "unicast"])
-        .args(["--verbal", &format!("wav:{}", wav.display()), "--duration", "11", "--out", out.to_str().unwrap()])
-        .current_dir(repo())
-        .output()
-        .unwrap();
+    let o = deploy_cmd("sim", &server, &format!("wav:{}", wav.display()), 11.0, &out).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(o.status.success(), "{err}");
     let s = lure::log::read_session(&out).unwrap();
@@ -382,19 +382,11 @@ fn deploy_sim_comes_here_when_told_aloud() {
 /// (logged in `/lure/events`), and the command in force stays.
 #[test]
 fn deploy_understands_a_slip_and_logs_what_it_cannot() {
-    let server = Person::start(
-        lure::geom::Vec3::new(3.0, 0.0, 0.0),
-        std::f32::consts::PI,
-        lure::human::Gesture::Neutral,
-        std::time::Duration::MAX,
-    );
+    let server = person_ahead(3.0);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("slip.mcap");
     let verbal = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "dry-run", "--mocap", &server.url(), "--natnet-mode", "unicast"])
-        .args(["--verbal", &format!("udp://127.0.0.1:{verbal}"), "--duration", "4", "--out", out.to_str().unwrap()])
-        .current_dir(repo())
+    let child = deploy_cmd("dry-run", &server, &format!("udp://127.0.0.1:{verbal}"), 4.0, &out)
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();

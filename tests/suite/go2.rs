@@ -123,21 +123,13 @@ fn go2_over_dds_releases_sport_mode_streams_lowcmd_at_500_hz_and_reads_lowstate(
 #[test]
 fn deploy_go2_runs_the_start_sequence_on_the_fake_robot() {
     let Some(child) = fake_robot(60.0, 42) else { return };
-    let server = super::deploy::Person::start(
-        lure::geom::Vec3::new(3.0, 0.0, 0.0),
-        std::f32::consts::PI,
-        lure::human::Gesture::Neutral,
-        Duration::MAX,
-    );
+    let server = super::deploy::person_ahead(3.0);
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("go2.mcap");
     // The Python fake on two busy cores publishes its state with pauses of up to a few tens of ms: the
     // watchdog's state age is widened for it (the robot's own is 2 ms).
-    let o = Command::new(env!("CARGO_BIN_EXE_lure"))
-        .args(["deploy", "--robot", "go2", "--mocap", &server.url(), "--natnet-mode", "unicast"])
-        .args(["--verbal", "none", "--duration", "5", "--out", out.to_str().unwrap()])
+    let o = super::deploy::deploy_cmd("go2", &server, "none", 5.0, &out)
         .args(["--set", "deploy.watchdog.state_max_age_s=0.2", "--set", "deploy.go2.domain_id=42"])
-        .current_dir(repo())
         .output()
         .unwrap();
     Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();

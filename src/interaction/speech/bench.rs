@@ -95,15 +95,19 @@ pub fn stream(spoken: &[Spoken]) -> (Vec<f32>, Vec<(usize, usize)>) {
     (x, at)
 }
 
-/// Noise added at `snr_db` below the speech's power (over the spoken parts).
-pub fn mix(x: &[f32], at: &[(usize, usize)], noise: &[f32], snr_db: f32) -> Vec<f32> {
+/// The gain on unit-RMS noise that puts it `snr_db` below the speech's power (over the spoken parts).
+pub fn noise_gain(x: &[f32], at: &[(usize, usize)], snr_db: f32) -> f32 {
     let (mut p, mut n) = (0.0f64, 0usize);
     for (a, b) in at {
         p += x[*a..*b].iter().map(|v| f64::from(v * v)).sum::<f64>();
         n += b - a;
     }
-    let speech_rms = (p / n.max(1) as f64).sqrt() as f32;
-    let gain = speech_rms * 10f32.powf(-snr_db / 20.0);
+    (p / n.max(1) as f64).sqrt() as f32 * 10f32.powf(-snr_db / 20.0)
+}
+
+/// Noise added at `snr_db` below the speech's power.
+pub fn mix(x: &[f32], at: &[(usize, usize)], noise: &[f32], snr_db: f32) -> Vec<f32> {
+    let gain = noise_gain(x, at, snr_db);
     x.iter().enumerate().map(|(i, v)| v + gain * noise[i % noise.len()]).collect()
 }
 

@@ -68,7 +68,7 @@ impl LogMel {
     /// `n_mels x frames`, row-major, of `samples` zero-padded to `frames` hops: the frames as one matrix
     /// through the cosine and sine tables and the filter bank (two matrix products).
     pub fn compute(&self, samples: &[f32], frames: usize) -> anyhow::Result<Tensor> {
-        let (n, hop, bins) = (w::N_FFT, w::HOP_LENGTH, w::N_FFT / 2 + 1);
+        let (n, hop) = (w::N_FFT, w::HOP_LENGTH);
         let len = frames * hop;
         let mut x: Vec<f32> = samples.iter().copied().take(len).collect();
         x.resize(len, 0.0);
@@ -91,7 +91,6 @@ impl LogMel {
         let mel = (mel / std::f64::consts::LN_10)?;
         let max = mel.max_all()?.to_scalar::<f32>()?;
         let mel = ((mel.clamp(max - 8.0, f32::MAX)? + 4.0)? / 4.0)?;
-        let _ = bins;
         Ok(mel.unsqueeze(0)?.contiguous()?)
     }
 }
