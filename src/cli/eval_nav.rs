@@ -3,7 +3,10 @@
 //! chart comparing every method evaluated into that directory.
 
 use super::nav_common::NavInputArgs;
-use crate::eval::nav::{NavReport, averages, evaluate, selected};
+use crate::eval::nav::{NavReport, VerbalInput, averages, evaluate, selected};
+use crate::eval::wordings;
+use crate::interaction::grounding::Grounding;
+use crate::interaction::paraphrase::Paraphrases;
 use crate::nav::policy::NavPolicy;
 use crate::scenario::Scenario;
 use anyhow::Context;
@@ -33,6 +36,14 @@ pub struct NavEvalArgs {
     /// Not with `--report`, whose table needs every scenario.
     #[arg(long, value_enum, value_name = "NAME", conflicts_with = "report")]
     pub scenario: Vec<Scenario>,
+    /// Reword every verbal command of the sessions with one of this file's wordings per command and episode
+    /// (paraphrases.toml's format; e.g. data/wordings-heldout.toml, wordings training never sees).
+    #[arg(long, value_name = "FILE")]
+    pub wordings: Option<PathBuf>,
+    /// Give the policy each command's text as said, not the command grounding understands it as (as `lure
+    /// deploy` does, by the deploy config's `[grounding]`; inputs not understood are dropped there).
+    #[arg(long)]
+    pub no_grounding: bool,
     /// Draw every run from above as an SVG (obstacles, the recorded trajectory, the robot's path, the
     /// verdict) under `DIR/<method>/<split>/<scenario>/`.
     #[arg(long, value_name = "DIR")]
@@ -41,6 +52,7 @@ pub struct NavEvalArgs {
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     let mut ctx = a.input.load()?;
+    let verbal = verbal_input(&a, &mut ctx)?;
     let expert = a.policy.as_os_str() == "expert";
     let policy_file =
         if expert { a.policy.clone() } else { crate::nav::policy::policy_file(&a.policy.to_string_lossy())? };
@@ -82,6 +94,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             average_scenarios: paper.scenarios,
             with_stop,
             wall_s: t0.elapsed().as_secs_f64(),
+            verbal: verbal.clone(),
         });
     }
     for r in &reports {
@@ -131,6 +144,16 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    if let Some(g) = &verbal.grounding {
+        eprintln!(
+            "verbal: {} inputs{} grounded: {} right, {} another command, {} not understood",
+            g.inputs,
+            verbal.wordings.as_ref().map_or(String::new(), |w| format!(" reworded from {w},")),
+            g.right,
+            g.wrong,
+            g.not_understood
+        );
+    }
     let json = serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?;
     if a.json {
         outln!("{json}");
@@ -143,4 +166,25 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         eprintln!("report: {}", dir.join("report.md").display());
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Rewords the sessions' commands (`--wordings`) and grounds them (unless `--no-grounding`), then embeds
+/// what the policy will hear.
+fn verbal_input(a: &NavEvalArgs, ctx: &mut crate::nav::context::NavContext) -> anyhow::Result<VerbalInput> {
+    let meant = wordings::commands_of(&ctx.scenes);
+    let mut v = VerbalInput::default();
+    if let Some(f) = &a.wordings {
+        let w = Paraphrases::load(Some(f))?;
+        v.wordings = Some(f.display().to_string());
+        v.reworded = wordings::reword(&mut ctx.scenes, &w, ctx.cfg.seed);
+    }
+    if !a.no_grounding {
+        let enc = a.input.encoder.load()?;
+        let p = Paraphrases::load(None)?;
+        let g = Grounding::new(enc.as_ref(), &p)?;
+        let rules = crate::config::load::<crate::config::DeployConfig>(None, &[])?.value.grounding;
+        v.grounding = Some(wordings::ground(&mut ctx.scenes, Some(&meant), enc.as_ref(), &g, &p, &rules)?);
+    }
+    ctx.texts = crate::nav::context::texts(&ctx.scenes, &a.input.encoder)?;
+    Ok(v)
 }

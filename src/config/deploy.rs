@@ -31,19 +31,24 @@ pub struct DeployConfig {
     pub grounding: GroundingConfig,
 }
 
-/// A verbal input (typed or heard) is taken as the command whose paraphrase it is nearest in the text
-/// encoder's space; below the floor it is not understood (logged; the command in force stays).
+/// A verbal input (typed or heard) is taken as the command whose paraphrase it is nearest, by sound where
+/// that is near enough and nearer than the meaning, else by meaning (the text encoder's space); below both
+/// floors it is not understood (logged; the command in force stays). `interaction::grounding`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GroundingConfig {
     /// Cosine similarity to the nearest paraphrase below which an input is not understood. Default 0.5.
     /// 0: every input is understood as its nearest command.
     pub floor: f32,
+    /// Phonetic similarity (1 - the edit distance of the phonetic keys over the longer's length) to the
+    /// nearest paraphrase at or above which the sound decides, when it is also at least the cosine
+    /// similarity. Default 0.75. Above 1: never by sound.
+    pub phonetic_floor: f32,
 }
 
 impl Default for GroundingConfig {
     fn default() -> Self {
-        Self { floor: 0.5 }
+        Self { floor: 0.5, phonetic_floor: 0.75 }
     }
 }
 

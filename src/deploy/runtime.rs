@@ -135,7 +135,7 @@ pub fn run(
         feed.poll_mocap(wait.min(Duration::from_millis(5)), writer)?;
         for (at, text) in feed.poll_verbal(writer)? {
             // What the input means: its nearest command, or not understood (the command in force stays).
-            let u = grounding.understand_embedding(&d.encoder.embed(Some(&text))?, cfg.grounding.floor);
+            let u = grounding.understand_embedded(&text, &d.encoder.embed(Some(&text))?, &cfg.grounding);
             match u.command {
                 Some(c) => {
                     if c != text {

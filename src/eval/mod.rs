@@ -4,3 +4,4 @@
 pub mod nav;
 pub mod report;
 pub mod run_plot;
+pub mod wordings;

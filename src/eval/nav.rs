@@ -75,6 +75,19 @@ pub struct NavReport {
     /// The mean over every scenario evaluated, stop included.
     pub with_stop: Averages,
     pub wall_s: f64,
+    /// How the verbal commands reached the policy: the wordings they were rewritten with, and grounding.
+    pub verbal: VerbalInput,
+}
+
+/// The sessions' verbal commands as the policy heard them (`eval::wordings`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct VerbalInput {
+    /// The file the commands were reworded from (`None`: as recorded).
+    pub wordings: Option<String>,
+    /// Commands reworded (every split).
+    pub reworded: usize,
+    /// What grounding made of them (`None`: the policy heard the text itself).
+    pub grounding: Option<super::wordings::GroundingTally>,
 }
 
 /// Whether an episode of `scenario` is evaluated when only the scenarios in `only` are asked for (all, if empty).

@@ -7,6 +7,7 @@ pub mod bert;
 pub mod encoder;
 pub mod grounding;
 pub mod paraphrase;
+pub mod phonetic;
 pub mod speech;
 pub mod text;
 pub mod verbal;

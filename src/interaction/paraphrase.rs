@@ -29,6 +29,8 @@ struct File {
 #[derive(Debug, Clone, Default)]
 pub struct Paraphrases {
     lists: HashMap<String, Vec<String>>,
+    /// The command each command text and alias (lower-cased) stands for.
+    owner: HashMap<String, String>,
     /// The commands, in file order.
     commands: Vec<String>,
 }
@@ -41,15 +43,17 @@ impl Paraphrases {
     pub fn parse(text: &str, origin: &str) -> anyhow::Result<Self> {
         let f: File = toml::from_str(text).with_context(|| format!("paraphrases {origin}"))?;
         let mut lists = HashMap::new();
+        let mut owner = HashMap::new();
         let mut commands = Vec::new();
         for e in f.command {
             commands.push(e.command.clone());
             anyhow::ensure!(!e.texts.is_empty(), "paraphrases {origin}: command `{}` has no texts", e.command);
             for k in std::iter::once(&e.command).chain(&e.aliases) {
                 lists.insert(key(k), e.texts.clone());
+                owner.insert(key(k), e.command.clone());
             }
         }
-        Ok(Self { lists, commands })
+        Ok(Self { lists, owner, commands })
     }
 
     /// `path`, else the embedded copy.
@@ -76,6 +80,11 @@ impl Paraphrases {
         }
     }
 
+    /// The command `text` is, or is an alias of.
+    pub fn command_of(&self, text: &str) -> Option<&str> {
+        self.owner.get(&key(text)).map(String::as_str)
+    }
+
     /// One wording of `text`, drawn.
     pub fn draw<'a>(&'a self, text: &'a str, rng: &mut Rng) -> &'a str {
         let all = self.of(text);
@@ -99,6 +108,8 @@ mod tests {
             assert_eq!(l[0], c, "the command itself comes first");
         }
         assert_eq!(p.of("Jump over it"), p.of("jump over"));
+        assert_eq!(p.command_of("Go over there"), Some("go there"));
+        assert_eq!(p.command_of("over there"), None, "a paraphrase is not an alias");
         assert_eq!(p.of("do a backflip"), vec!["do a backflip"]);
         let mut rng = Rng::seed(1);
         let drawn: std::collections::BTreeSet<&str> = (0..200).map(|_| p.draw("zigzag", &mut rng)).collect();

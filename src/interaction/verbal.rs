@@ -21,6 +21,8 @@ pub enum VerbalSpec {
     Udp(SocketAddr),
     /// A recording played in real time through the speech path (VAD, Whisper).
     Wav(std::path::PathBuf),
+    /// A microphone through the speech path: the named input device, or the default one.
+    Mic(Option<String>),
     None,
 }
 
@@ -31,10 +33,12 @@ impl std::str::FromStr for VerbalSpec {
             "stdin" | "-" => Ok(Self::Stdin),
             "none" => Ok(Self::None),
             _ if s.starts_with("wav:") => Ok(Self::Wav(s["wav:".len()..].into())),
+            "mic" => Ok(Self::Mic(None)),
+            _ if s.starts_with("mic:") && s.len() > 4 => Ok(Self::Mic(Some(s["mic:".len()..].to_string()))),
             _ => {
                 let addr = s
                     .strip_prefix("udp://")
-                    .ok_or_else(|| format!("`{s}`: expected stdin, none, udp://ADDR:PORT or wav:FILE"))?;
+                    .ok_or_else(|| format!("`{s}`: expected stdin, none, udp://ADDR:PORT, wav:FILE, mic or mic:DEVICE"))?;
                 let a = addr
                     .to_socket_addrs()
                     .map_err(|e| format!("`{s}`: {e}"))?
@@ -168,45 +172,69 @@ pub fn start(spec: &VerbalSpec, limits: &VerbalLimits, speech: &SpeechConfig) ->
             let stop = stop.clone();
             std::thread::spawn(move || speech_loop(&samples, recogniser, gate, tx, &stop));
         }
+        VerbalSpec::Mic(device) => {
+            let recogniser = Recogniser::load(speech)?;
+            let (opened_tx, opened) = channel();
+            let (device, stop) = (device.clone(), stop.clone());
+            std::thread::spawn(move || mic_loop(device, recogniser, gate, tx, &stop, opened_tx));
+            let name = opened.recv().map_err(|_| anyhow::anyhow!("--verbal mic: the capture thread ended"))??;
+            eprintln!("verbal: listening on {name}");
+        }
     }
     Ok(VerbalInput { rx, stop })
 }
 
-/// Plays 16 kHz samples in real time (each chunk when its last sample would have arrived) through the
-/// recogniser; each utterance through the gate's limits.
-fn speech_loop(samples: &[f32], mut r: Recogniser, mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
-    let t0 = Instant::now();
-    let at = |s: f64| t0 + Duration::from_secs_f64(s.max(0.0));
-    let mut send = |heard: Vec<speech::Utterance>, rejected: u64| -> bool {
-        for _ in 0..rejected {
-            if tx.send(VerbalEvent::NotSpeech).is_err() {
+/// Where the recogniser's utterances go: each through the gate's limits, stamped on the stream's clock
+/// (started at `t0`, never ahead of now), and each segment judged not speech reported.
+struct SpeechOut {
+    gate: Gate,
+    tx: Sender<VerbalEvent>,
+    t0: Instant,
+    rejected: u64,
+}
+
+impl SpeechOut {
+    fn at(&self, s: f64) -> Instant {
+        (self.t0 + Duration::from_secs_f64(s.max(0.0))).min(Instant::now())
+    }
+
+    /// False once the receiver is gone.
+    fn send(&mut self, heard: Vec<speech::Utterance>, r: &Recogniser) -> bool {
+        for _ in self.rejected..r.counts.rejected {
+            if self.tx.send(VerbalEvent::NotSpeech).is_err() {
                 return false;
             }
         }
+        self.rejected = r.counts.rejected;
         for u in heard {
-            let e = match gate.admit(Instant::now(), &u.text) {
+            let e = match self.gate.admit(Instant::now(), &u.text) {
                 Some(VerbalEvent::Line(now, text)) => VerbalEvent::Heard {
                     at: now,
                     text,
-                    start: at(u.start_s),
-                    end: at(u.end_s),
+                    start: self.at(u.start_s),
+                    end: self.at(u.end_s),
                     confidence: u.confidence,
                 },
                 Some(other) => other,
                 None => continue,
             };
-            if tx.send(e).is_err() {
+            if self.tx.send(e).is_err() {
                 return false;
             }
         }
         true
-    };
-    let mut rejected = 0;
+    }
+}
+
+/// Plays 16 kHz samples in real time (each chunk when its last sample would have arrived) through the
+/// recogniser.
+fn speech_loop(samples: &[f32], mut r: Recogniser, gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {
+    let mut out = SpeechOut { gate, tx, t0: Instant::now(), rejected: 0 };
     for (k, chunk) in samples.chunks(speech::vad::CHUNK).enumerate() {
         if stop.load(Ordering::Relaxed) {
             return;
         }
-        let due = at(((k + 1) * speech::vad::CHUNK) as f64 / f64::from(speech::audio::RATE));
+        let due = out.t0 + Duration::from_secs_f64(((k + 1) * speech::vad::CHUNK) as f64 / f64::from(audio::RATE));
         std::thread::sleep(due.saturating_duration_since(Instant::now()));
         let heard = match r.push(chunk) {
             Ok(h) => h,
@@ -215,17 +243,73 @@ fn speech_loop(samples: &[f32], mut r: Recogniser, mut gate: Gate, tx: Sender<Ve
                 break;
             }
         };
-        let new_rejected = r.counts.rejected - rejected;
-        rejected = r.counts.rejected;
-        if !send(heard, new_rejected) {
+        if !out.send(heard, &r) {
             return;
         }
     }
     if let Ok(h) = r.finish() {
-        let new_rejected = r.counts.rejected - rejected;
-        send(h, new_rejected);
+        out.send(h, &r);
     }
-    let _ = tx.send(VerbalEvent::Ended);
+    let _ = out.tx.send(VerbalEvent::Ended);
+}
+
+/// A microphone through the recogniser until `stop` or the device fails (reported, then the verbal input
+/// ends). The device is opened here, on its reading thread, and the outcome sent on `opened`.
+fn mic_loop(
+    device: Option<String>,
+    mut r: Recogniser,
+    gate: Gate,
+    tx: Sender<VerbalEvent>,
+    stop: &AtomicBool,
+    opened: Sender<anyhow::Result<String>>,
+) {
+    let cap = match speech::mic::open(device.as_deref()) {
+        Ok(c) => {
+            let _ = opened.send(Ok(c.name.clone()));
+            c
+        }
+        Err(e) => {
+            let _ = opened.send(Err(e));
+            return;
+        }
+    };
+    let mut out = SpeechOut { gate, tx, t0: Instant::now(), rejected: 0 };
+    let mut resampler = audio::StreamResampler::new(cap.rate, audio::RATE);
+    let (mut dropped, mut last_report) = (0, None);
+    while !stop.load(Ordering::Relaxed) {
+        let block = match cap.rx.recv_timeout(Duration::from_millis(200)) {
+            Ok(speech::mic::Block::Audio(b)) => b,
+            Ok(speech::mic::Block::Error(e)) => {
+                eprintln!("\nmicrophone {}: {e}", cap.name);
+                continue;
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                eprintln!("\nmicrophone {}: the stream ended", cap.name);
+                break;
+            }
+        };
+        // Dropped audio reported at most every 5 s.
+        let now_dropped = cap.dropped.load(Ordering::Relaxed);
+        if now_dropped > dropped && last_report.is_none_or(|t: Instant| t.elapsed() > Duration::from_secs(5)) {
+            eprintln!("\nmicrophone {}: {now_dropped} audio blocks dropped so far (the recogniser fell behind)", cap.name);
+            (dropped, last_report) = (now_dropped, Some(Instant::now()));
+        }
+        let heard = match r.push(&resampler.push(&block)) {
+            Ok(h) => h,
+            Err(e) => {
+                eprintln!("\nspeech: {e:#}");
+                break;
+            }
+        };
+        if !out.send(heard, &r) {
+            return;
+        }
+    }
+    if let Ok(h) = r.finish() {
+        out.send(h, &r);
+    }
+    let _ = out.tx.send(VerbalEvent::Ended);
 }
 
 fn udp_loop(socket: UdpSocket, allow: &[IpAddr], mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {

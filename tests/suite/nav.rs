@@ -168,6 +168,25 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert_eq!(one["scenarios"].as_object().unwrap().keys().collect::<Vec<_>>(), ["go-there"], "{one}");
     assert_eq!(one["scenarios"]["go-there"], r["scenarios"]["go-there"]);
     assert_eq!(one["episodes"], one["scenarios"]["go-there"]["runs"], "one scale, one robot: a run per episode");
+    // Grounding (on by default, as in `lure deploy`) understands every recorded command as itself.
+    let g = &r["verbal"]["grounding"];
+    assert!(g["inputs"].as_u64().unwrap() > 0 && g["right"] == g["inputs"], "{g}");
+    // Reworded with wordings training never sees: each grounded, right, wrong or not understood; without
+    // grounding the policy hears the words themselves.
+    let reworded = ["--wordings", "data/wordings-heldout.toml", "--set", "nav.eval_scales=[1.0]", "--scenario", "go-there"];
+    let o = lure(&[&args[..], &reworded[..]].concat());
+    ok(&o);
+    let w: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v = &w["reports"][0]["verbal"];
+    assert!(v["wordings"].as_str().unwrap().ends_with("wordings-heldout.toml") && v["reworded"].as_u64().unwrap() > 0);
+    let n = |k: &str| v["grounding"][k].as_u64().unwrap();
+    assert_eq!(n("right") + n("wrong") + n("not_understood"), n("inputs"), "{v}");
+    let o = lure(&[&args[..], &reworded[..], &["--no-grounding"]].concat());
+    ok(&o);
+    let w: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(w["reports"][0]["verbal"]["grounding"].is_null());
+    let o = lure(&[&args[..], &["--wordings", "no-such-wordings.toml"]].concat());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no-such-wordings.toml"));
     let o = lure(&[&args[..], &["--scenario", "swim"]].concat());
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);

@@ -7,6 +7,7 @@
 
 use super::{Recogniser, audio};
 use crate::interaction::encoder::TextEncoder;
+use crate::config::GroundingConfig;
 use crate::interaction::grounding::Grounding;
 use crate::interaction::paraphrase::Paraphrases;
 use anyhow::Context;
@@ -204,7 +205,9 @@ pub fn score(
         if let Some(&i) = mine.first() {
             found += 1;
             latencies.push((heard[i].1 - b_s) * 1e3);
-            let u = g.understand(enc, &text, f32::NEG_INFINITY)?;
+            // The nearest command by deploy's rules, whatever the floor of meaning.
+            let rules = GroundingConfig { floor: f32::NEG_INFINITY, ..GroundingConfig::default() };
+            let u = g.understand(enc, &text, &rules)?;
             if u.nearest == s.command {
                 right += 1;
             } else {

@@ -7,6 +7,7 @@ pub mod audio;
 pub mod bench;
 pub mod ct2;
 pub mod decoder;
+pub mod mic;
 pub mod vad;
 pub mod whisper;
 
