@@ -114,8 +114,8 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
 }
 
 /// The default data set (`--dataset`): subject 1 demonstrates every scenario for under an hour, subjects
-/// 2 and 3 for about five minutes each (the paper's new-user experiment, V-D).
-pub const DATASET: [(&str, usize); 3] = [("1", 30), ("2", 3), ("3", 3)];
+/// 2, 3 and 4 for about five minutes each (the new users of the paper's adaptation experiment, V-D).
+pub const DATASET: [(&str, usize); 4] = [("1", 30), ("2", 3), ("3", 3), ("4", 3)];
 
 fn synthetic(a: Args) -> anyhow::Result<ExitCode> {
     let sets = a.setup.overrides(&["robot", "sim", "scene", "synthetic", "tracker"])?;

@@ -7,6 +7,7 @@ use crate::eval::nav::{NavReport, VerbalInput, averages, evaluate, selected};
 use crate::eval::wordings;
 use crate::interaction::grounding::Grounding;
 use crate::interaction::paraphrase::Paraphrases;
+use crate::nav::obs::Modalities;
 use crate::nav::policy::NavPolicy;
 use crate::scenario::Scenario;
 use anyhow::Context;
@@ -44,6 +45,10 @@ pub struct NavEvalArgs {
     /// deploy` does, by the deploy config's `[grounding]`; inputs not understood are dropped there).
     #[arg(long)]
     pub no_grounding: bool,
+    /// The modalities the policy is given: both, or speech or gesture alone with the other masked (the
+    /// modality ablation, paper V-E; for a policy trained with `nav.modality_dropout`).
+    #[arg(long, value_enum, default_value_t = Modalities::Both)]
+    pub modalities: Modalities,
     /// Draw every run from above as an SVG (obstacles, the recorded trajectory, the robot's path, the
     /// verdict) under `DIR/<method>/<split>/<scenario>/`.
     #[arg(long, value_name = "DIR")]
@@ -51,6 +56,11 @@ pub struct NavEvalArgs {
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(
+        a.report.is_none() || a.modalities == Modalities::Both,
+        "--report compares methods with both modalities (Fig. 6); evaluate --modalities {} without it",
+        a.modalities.name()
+    );
     let mut ctx = a.input.load()?;
     let verbal = verbal_input(&a, &mut ctx)?;
     let expert = a.policy.as_os_str() == "expert";
@@ -78,7 +88,8 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         let t0 = Instant::now();
         let plots = a.plots.as_ref().map(|d| d.join(&method).join(split_name));
         let scales = &cfg.eval_scales;
-        let scenarios = evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, plots.as_deref())?;
+        let scenarios =
+            evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, a.modalities, plots.as_deref())?;
         let (paper, with_stop) = averages(&scenarios);
         reports.push(NavReport {
             policy: policy_file.display().to_string(),
@@ -95,13 +106,15 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             with_stop,
             wall_s: t0.elapsed().as_secs_f64(),
             verbal: verbal.clone(),
+            modalities: a.modalities,
         });
     }
     for r in &reports {
         eprintln!(
-            "{} ({}), {} episodes x {} scales x {} robots, {:.0} s",
+            "{} ({}{}), {} episodes x {} scales x {} robots, {:.0} s",
             r.method,
             r.split,
+            if r.modalities == Modalities::Both { String::new() } else { format!(", {} only", r.modalities.name()) },
             r.episodes,
             r.scales.len(),
             r.robots,

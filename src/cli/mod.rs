@@ -24,6 +24,7 @@ mod eval;
 mod eval_nav;
 mod inspect;
 mod nav_common;
+mod report;
 mod sim;
 mod train;
 mod train_nav;
@@ -67,6 +68,9 @@ pub enum Command {
     Deploy(deploy::Args),
     /// A recording through the speech path (Silero VAD, Whisper): what was said, when, how surely.
     Transcribe(transcribe::Args),
+    /// The paper's experiments regenerated, ours beside its figures.
+    #[command(subcommand)]
+    Report(report::Report),
     /// Show resolved configs.
     #[command(subcommand)]
     Config(config::ConfigCmd),
@@ -91,5 +95,6 @@ pub fn run_with(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(e) => eval::run(e),
         Command::Train(t) => train::run(t),
         Command::Transcribe(a) => transcribe::run(a),
+        Command::Report(r) => report::run(r),
     }
 }

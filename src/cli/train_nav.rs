@@ -3,7 +3,8 @@
 
 use super::nav_common::NavInputArgs;
 use crate::nav::rounds::Round;
-use crate::nav::train::{Checkpoint, Method, train};
+use crate::nav::train::{Checkpoint, Method, Start, train};
+use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -22,6 +23,11 @@ pub struct NavArgs {
     /// `--nset dagger_iterations=N` it runs up to round N). Not for GAIL.
     #[arg(long)]
     pub resume: bool,
+    /// Fine-tune this policy instead of starting afresh (new-user adaptation, paper V-D): its weights and
+    /// input standardisation, a fresh optimiser, these sessions' demonstrations, and `nav.dagger_iterations`
+    /// more of its rounds (DAgger's mixture continuing from its round count). Its layout must be this data's.
+    #[arg(long, value_name = "BASE", conflicts_with = "resume")]
+    pub init: Option<PathBuf>,
 }
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
@@ -44,7 +50,16 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     let checkpoint = Checkpoint { path: &a.out, resume: a.resume };
     // GAIL's training loss is its adversarial (generator) loss, not a squared distance.
     let train_loss_unit = if a.method == Method::Gail { "(generator, nats)" } else { "m^2" };
-    let (mut policy, rounds) = train(&rs, &train_eps, a.method, Some(checkpoint), |r: &Round| {
+    let base = match &a.init {
+        Some(b) => Some(crate::nav::policy::policy_file(&b.to_string_lossy())?),
+        None => None,
+    };
+    let start = base.as_deref().map_or(Start::Fresh, Start::FineTune);
+    let first = match &base {
+        Some(b) => crate::nav::train::rounds_done(&crate::nav::policy::NavPolicy::load(b, &ctx.layout).context("--init")?),
+        None => 0,
+    };
+    let (mut policy, rounds) = train(&rs, &train_eps, a.method, start, Some(checkpoint), |r: &Round| {
         let mut held = if r.held_share.is_finite() {
             format!(", cueing held {:.0}% of the steps", 100.0 * r.held_share)
         } else {
@@ -67,7 +82,7 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         eprintln!(
             "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s{split}",
             r.round,
-            cfg.dagger_iterations.max(1),
+            first + cfg.dagger_iterations.max(1),
             r.rows,
             r.train_loss,
             r.val_loss,
@@ -82,6 +97,7 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     let more = serde_json::json!({
         "data": a.input.data,
         "subjects": a.input.subjects,
+        "init": base,
         "training_episodes": train_eps.len(),
         "held_out_episodes": held.len(),
         "wall_s": rounds.last().map_or(0.0, |r| r.wall_s),

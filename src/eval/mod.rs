@@ -2,6 +2,7 @@
 //! ([`crate::scenario::success`]), reports and plots.
 
 pub mod nav;
+pub mod paper;
 pub mod report;
 pub mod run_plot;
 pub mod wordings;

@@ -6,6 +6,7 @@
 
 use super::run_plot::{self, RunPicture, file_stem};
 use crate::nav::episode::NavEpisode;
+use crate::nav::obs::Modalities;
 use crate::nav::policy::NavPolicy;
 use crate::nav::rollout::{Driver, RolloutOptions, RolloutSetup, rollout};
 use crate::nav::rounds::EpisodeRef;
@@ -77,6 +78,8 @@ pub struct NavReport {
     pub wall_s: f64,
     /// How the verbal commands reached the policy: the wordings they were rewritten with, and grounding.
     pub verbal: VerbalInput,
+    /// The modalities the policy was given (`both`, or one alone: the ablation).
+    pub modalities: Modalities,
 }
 
 /// The sessions' verbal commands as the policy heard them (`eval::wordings`).
@@ -107,6 +110,7 @@ pub fn evaluate(
     scales: &[f32],
     robots: usize,
     seed: u64,
+    modalities: Modalities,
     plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
     let jobs: Vec<(usize, f32)> = (0..episodes.len())
@@ -128,6 +132,7 @@ pub fn evaluate(
                 collect: false,
                 extra_steps: EXTRA_STEPS,
                 seed: seed ^ (k as u64) << 8 ^ scale.to_bits() as u64,
+                modalities,
             };
             let driver = match policy {
                 Some(p) => Driver::Policy(p),

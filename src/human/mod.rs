@@ -53,7 +53,7 @@ pub struct Style {
 const PHRASES: [&str; 7] = ["stop", "go there", "come here", "follow me", "come around", "jump over", "zigzag"];
 
 impl Style {
-    /// Subject 1 is the main demonstrator; 2 and 3 differ in handedness, amplitude, timing, noise and
+    /// Subject 1 is the main demonstrator; 2, 3 and 4 differ in handedness, amplitude, timing, noise and
     /// wording; any other id gets a style drawn from its name.
     pub fn for_subject(id: &str) -> Style {
         match id {
@@ -89,6 +89,20 @@ impl Style {
                 speech_s: 0.6,
                 noise_m: 0.015,
                 phrases: ["stop", "go there", "come over here", "follow me", "go around", "jump over", "zigzag"],
+            },
+            // Unlike all three: left-handed with small, slow gestures, a long wait before speaking, slow
+            // speech, the most jitter, and words of its own for all but stop (which ends an episode; each
+            // in the paraphrase lists, none another subject's).
+            "4" => Style {
+                dominant_side: 1.0,
+                amplitude: 0.6,
+                wave_hz: 0.6,
+                height_scale: 0.88,
+                reaction_s: 1.0,
+                speech_delay_s: 0.8,
+                speech_s: 1.3,
+                noise_m: 0.02,
+                phrases: ["stop", "head over there", "come to me", "walk with me", "go round the box", "hop over", "weave through"],
             },
             other => {
                 let h = other

@@ -181,6 +181,34 @@ pub struct RobotView<'a> {
     pub previous_goal_world: Option<Vec3>,
 }
 
+/// Which of the person's modalities reach the policy (the modality ablation, paper V-E): the other is
+/// masked for the whole episode, as training's modality dropout masks it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Modalities {
+    #[default]
+    Both,
+    /// Speech only: the gesture masked.
+    Verbal,
+    /// Gesture only: the speech masked.
+    Gesture,
+}
+
+impl Modalities {
+    /// (gesture, text) masked.
+    pub fn masked(self) -> (bool, bool) {
+        (self == Self::Verbal, self == Self::Gesture)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Both => "both",
+            Self::Verbal => "verbal",
+            Self::Gesture => "gesture",
+        }
+    }
+}
+
 /// How one robot perceives an episode's interaction, and the builder of its observation rows. With
 /// augmentation (training) each command is heard in a paraphrase drawn once per episode, the keypoints get
 /// Gaussian noise, and the gesture or the verbal modality may be dropped for the whole episode.

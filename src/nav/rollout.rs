@@ -6,7 +6,7 @@
 use super::cueing::Cueing;
 use super::data::Dataset;
 use super::episode::NavEpisode;
-use super::obs::{NavLayout, Perception, Vocabulary};
+use super::obs::{Modalities, NavLayout, Perception, Vocabulary};
 use super::policy::NavPolicy;
 use super::source::{DaggerMix, EpisodeRobots, Expert, NavSource, Policy};
 use crate::config::{NavConfig, ObstacleConfig, PlannerConfig};
@@ -70,6 +70,8 @@ pub struct RolloutOptions {
     /// Steps to keep going once the timeline has ended (holding its last cue).
     pub extra_steps: usize,
     pub seed: u64,
+    /// The modalities every robot perceives (evaluation's ablation; training masks by its dropout instead).
+    pub modalities: Modalities,
 }
 
 /// Drives `opt.robots` robots through `ep`.
@@ -102,7 +104,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
         .iter_mut()
         .map(|r| {
             let p = if opt.augment { rs.cfg.modality_dropout } else { 0.0 };
-            let dropped = (r.unit() < p, r.unit() < p);
+            let (g, t) = opt.modalities.masked();
+            let dropped = (r.unit() < p || g, r.unit() < p || t);
             Perception::new(opt.augment, rs.cfg.gesture_noise_m, dropped)
         })
         .collect();

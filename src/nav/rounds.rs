@@ -192,6 +192,7 @@ pub fn on_policy(
                 collect: true,
                 extra_steps: 0,
                 seed,
+                modalities: crate::nav::obs::Modalities::Both,
             };
             let driver = if beta > 0.0 { Driver::Mixed { policy, beta } } else { Driver::Policy(policy) };
             rollout(rs, &ep, driver, &opt)

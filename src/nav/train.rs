@@ -45,6 +45,18 @@ pub struct Checkpoint<'a> {
     pub resume: bool,
 }
 
+/// Where a run starts: a fresh policy, or (fine-tuning, the new-user adaptation of paper V-D) a trained one
+/// whose rounds it continues on the episodes given.
+#[derive(Debug, Clone, Copy, Default)]
+pub enum Start<'a> {
+    #[default]
+    Fresh,
+    /// The base policy's weights and input standardisation; a fresh optimiser; the aggregated data starts
+    /// from these episodes' demonstrations (the base's is not kept); DAgger's rounds, and so its mixture
+    /// beta^k, continue from the base's count for `dagger_iterations` more.
+    FineTune(&'a Path),
+}
+
 fn adam_path(p: &Path) -> std::path::PathBuf {
     crate::nn::sidecar(p, ".adam.safetensors")
 }
@@ -108,6 +120,12 @@ fn load_checkpoint(
     Ok((policy, adam, data, p.rounds))
 }
 
+/// The rounds a trained policy's record lists (its untrained round 0 not counted).
+pub fn rounds_done(policy: &NavPolicy) -> usize {
+    let rounds = policy.meta.record["rounds"].as_array();
+    rounds.map_or(0, |r| r.iter().filter_map(|x| x["round"].as_u64()).max().unwrap_or(0) as usize)
+}
+
 /// Trains a policy by `method` on `episodes` (each with its scene); `progress` sees each round.
 ///
 /// Every fifth episode (when there are five) is held out to validate on, two ways: the demonstration
@@ -117,10 +135,12 @@ pub fn train(
     rs: &RolloutSetup,
     episodes: &[EpisodeRef],
     method: Method,
+    start: Start,
     checkpoint: Option<Checkpoint>,
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     if method == Method::Gail {
+        anyhow::ensure!(matches!(start, Start::Fresh), "--init: GAIL does not fine-tune (it has no rounds to continue)");
         anyhow::ensure!(
             !checkpoint.is_some_and(|c| c.resume),
             "--resume: GAIL runs are not checkpointed (its rounds are minutes; rerun it)"
@@ -136,8 +156,16 @@ pub fn train(
         }
         loss(p, &on_policy(rs, p, 0.0, &val_eps, cue, false, cfg.seed ^ 0xfeed)?.data)
     };
-    let (mut policy, mut adam, mut data, mut rounds) = match checkpoint {
-        Some(c) if c.resume => load_checkpoint(&c, rs, method)?,
+    let (mut policy, mut adam, mut data, mut rounds) = match (checkpoint, start) {
+        (Some(c), _) if c.resume => load_checkpoint(&c, rs, method)?,
+        (_, Start::FineTune(base)) => {
+            let mut policy = NavPolicy::load(base, rs.layout).context("--init")?;
+            let base_rounds = rounds_done(&policy);
+            policy.meta.method = method.name().to_string();
+            let mut r0 = Round::untrained(loss(&policy, &val)?, on_policy_val(&policy)?);
+            r0.round = base_rounds;
+            (policy, Adam::new(cfg.learning_rate), demos.clone(), vec![r0])
+        }
         _ => {
             let mut policy = NavPolicy::new(rs.layout.clone(), &cfg.hidden, method.name(), cfg.seed)?;
             if cfg.normalize_inputs && !demos.is_empty() {
@@ -150,7 +178,8 @@ pub fn train(
     let done = rounds.last().map_or(0, |r| r.round);
     let wall_before = rounds.last().map_or(0.0, |r| r.wall_s);
     let t0 = std::time::Instant::now();
-    let n_rounds = cfg.dagger_iterations.max(1);
+    // A fine-tuning run's first round is the base's count.
+    let n_rounds = rounds.first().map_or(0, |r| r.round) + cfg.dagger_iterations.max(1);
     for round in done..n_rounds {
         let mut rng = Rng::fork(cfg.seed, 31 + round as u64);
         let (mut held_share, mut skipped_cues) = (f32::NAN, 0);

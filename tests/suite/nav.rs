@@ -192,6 +192,31 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("'swim'") && err.contains("--scenario") && err.contains("jump-over"), "{err}");
 
+    // The modality ablation: one modality alone, named in the report; not into a Fig. 6 report.
+    let o = lure(&[&args[..], &["--set", "nav.eval_scales=[1.0]", "--scenario", "go-there", "--modalities", "verbal"]].concat());
+    ok(&o);
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(m["reports"][0]["modalities"], "verbal");
+    assert_eq!(r["modalities"], "both");
+    let o = lure(&[&args[..], &["--modalities", "gesture", "--report", report.to_str().unwrap()]].concat());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--report"));
+
+    // Fine-tuning (new-user adaptation) starts from the base's weights and continues its rounds.
+    let ft = dir.path().join("ft.safetensors");
+    let mut args2 = vec!["train", "nav", "--method", "lure", "--data", &data, "--init", lure_p.to_str().unwrap()];
+    args2.extend(["--out", ft.to_str().unwrap(), "--set", "nav.dagger_iterations=1"]);
+    args2.extend(&small[2..]);
+    let err = ok(&lure(&args2));
+    assert!(err.contains("round 4/4"), "{err}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(format!("{}.json", ft.display())).unwrap()).unwrap();
+    let rounds: Vec<u64> = meta["record"]["rounds"].as_array().unwrap().iter().map(|r| r["round"].as_u64().unwrap()).collect();
+    assert_eq!(rounds, [3, 4]);
+    assert!(meta["record"]["init"].as_str().unwrap().ends_with("lure.safetensors"));
+    // Its round 3 is the base itself, on the same validation episodes.
+    let (base, tuned) = (val_losses(&lure_p, "val_loss"), val_losses(&ft, "val_loss"));
+    assert!((base[3] - tuned[0]).abs() < 1e-6, "{base:?} {tuned:?}");
+
     // A policy trained with another encoder is refused, naming the field.
     let meta_path = format!("{}.json", lure_p.display());
     let meta = std::fs::read_to_string(&meta_path).unwrap();
@@ -273,4 +298,37 @@ fn missing_data_and_policies_are_clear_errors() {
     let o = lure(&["eval", "nav", "--policy", "no_such.safetensors", "--data", data.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no_such.safetensors.json"));
+}
+
+/// `lure report paper` at its smallest (one "novel" subject, one scale, one fine-tuning round, no ablation):
+/// Fig. 5 and Table I with the paper's figures beside ours and the commands that made them; a rerun reuses
+/// every result.
+#[test]
+fn report_paper_makes_table_one_and_reuses_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = sessions(dir.path());
+    let base = dir.path().join("base.safetensors");
+    let small = ["--set", "nav.epochs=20", "--set", "nav.hidden=[32]", "--set", "nav.robots_per_episode=2"];
+    let mut args = vec!["train", "nav", "--method", "bc", "--data", &data, "--out", base.to_str().unwrap()];
+    args.extend(["--set", "nav.dagger_iterations=1"]);
+    args.extend(small);
+    ok(&lure(&args));
+    let out = dir.path().join("paper");
+    let report = [
+        "report", "paper", "--data", &data, "--out", out.to_str().unwrap(), "--base", base.to_str().unwrap(),
+        "--novel-subject", "1", "--no-ablation", "--robots", "1", "--set", "nav.eval_scales=[1.0]",
+        "--set", "nav.dagger_iterations=1", "--set", "nav.epochs=20", "--set", "nav.robots_per_episode=2",
+    ];
+    let err = ok(&lure(&report));
+    assert!(err.contains("running lure train nav --method lure") && !err.contains("reusing"), "{err}");
+    let md = std::fs::read_to_string(out.join("README.md")).unwrap();
+    assert!(md.contains("## Fig. 5: the data set") && md.contains("| come-here | 0."), "{md}");
+    assert!(md.contains("## Table I") && md.contains("(paper 0.66 -> 0.87)") && md.contains("--init"), "{md}");
+    assert!(!md.contains("## Table II"));
+    let after: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("adaptation/after-s1.json")).unwrap()).unwrap();
+    assert_eq!(after["reports"][0]["method"], "lure");
+    let err = ok(&lure(&report));
+    assert!(!err.contains("running") && err.matches("reusing").count() == 4, "{err}");
+    assert_eq!(std::fs::read_to_string(out.join("README.md")).unwrap(), md);
 }

@@ -1,0 +1,208 @@
+//! The paper's tables beside ours: Table I (adaptation to novel users, V-D) and Table II (the modality
+//! ablation, V-E), as Markdown from `lure eval nav --json` reports, with the paper's figures as it prints them.
+
+use serde_json::Value;
+use std::fmt::Write as _;
+
+/// The paper's six scenarios, in its tables' order.
+pub const SCENARIOS: [&str; 6] = ["go-there", "come-here", "follow-me", "come-around", "jump-over", "zigzag"];
+
+/// Table I: per scenario and novel subject (#1-#3), [success before, after, navigation error before, after (m)].
+pub const TABLE_I: [[[f64; 4]; 3]; 6] = [
+    [[0.66, 0.87, 0.71, 0.53], [0.86, 0.99, 0.57, 0.51], [0.68, 1.00, 0.72, 0.54]],
+    [[0.90, 1.00, 0.39, 0.28], [1.00, 1.00, 0.38, 0.18], [1.00, 1.00, 0.26, 0.22]],
+    [[0.88, 1.00, 0.68, 0.36], [0.81, 0.90, 0.50, 0.30], [1.00, 1.00, 0.39, 0.23]],
+    [[0.37, 0.95, 1.13, 0.41], [0.95, 0.95, 0.65, 0.43], [0.10, 1.00, 2.20, 0.89]],
+    [[0.87, 0.95, 1.08, 0.53], [0.73, 0.95, 0.70, 0.55], [0.48, 0.92, 1.11, 0.45]],
+    [[0.76, 0.95, 0.99, 0.36], [0.50, 0.70, 1.45, 0.73], [0.60, 1.00, 1.04, 0.36]],
+];
+
+/// Table I's averages in the paper's text: success before and after per subject.
+pub const TABLE_I_AVERAGES: [[f64; 2]; 3] = [[0.7400, 0.9533], [0.8083, 0.9150], [0.6433, 0.9867]];
+
+/// Table II: per scenario, success [both, verbal only, gesture only] and navigation error (m), the same.
+pub const TABLE_II: [([f64; 3], [f64; 3]); 6] = [
+    ([0.85, 0.35, 0.15], [0.52, 1.15, 1.79]),
+    ([0.91, 0.01, 0.15], [0.40, 1.74, 1.09]),
+    ([0.98, 0.16, 0.28], [0.29, 1.98, 1.24]),
+    ([0.90, 0.02, 0.22], [0.54, 2.26, 1.85]),
+    ([0.83, 0.67, 0.23], [0.49, 1.03, 1.64]),
+    ([0.96, 0.00, 0.16], [0.35, 1.93, 1.26]),
+];
+
+/// One scenario's (success, navigation error) in a report, if evaluated.
+fn cell(report: &Value, scenario: &str) -> Option<(f64, f64)> {
+    let s = &report["scenarios"][scenario];
+    Some((s["success_rate"].as_f64()?, s["navigation_error_m"].as_f64()?))
+}
+
+fn average(report: &Value) -> Option<(f64, f64)> {
+    Some((report["success_rate"].as_f64()?, report["navigation_error_m"].as_f64()?))
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.2}"))
+}
+
+/// The report of `split` in a `lure eval nav --json` output.
+pub fn split<'a>(eval: &'a Value, split: &str) -> Option<&'a Value> {
+    eval["reports"].as_array()?.iter().find(|r| r["split"] == split)
+}
+
+/// A novel subject's evaluations before and after adaptation.
+pub struct Adaptation<'a> {
+    pub subject: &'a str,
+    pub before: &'a Value,
+    pub after: &'a Value,
+}
+
+/// Table I, ours (per subject: success before -> after, error before -> after) beside the paper's, for one
+/// split of the subjects' episodes.
+pub fn table_one(rows: &[Adaptation], split_name: &str) -> String {
+    let mut md = String::new();
+    let subjects: Vec<String> = rows.iter().map(|r| format!("subject {}", r.subject)).collect();
+    let _ = writeln!(md, "| scenario | {} |", subjects.iter().map(|s| format!("{s}: success | {s}: error m")).collect::<Vec<_>>().join(" | "));
+    let _ = writeln!(md, "|---|{}", "---|---|".repeat(rows.len()));
+    fn pick<'a>(r: &Adaptation<'a>, split_name: &str) -> (Option<&'a Value>, Option<&'a Value>) {
+        (split(r.before, split_name), split(r.after, split_name))
+    }
+    for (k, sc) in SCENARIOS.iter().enumerate() {
+        let mut line = format!("| {sc} |");
+        for (i, r) in rows.iter().enumerate() {
+            let (b, a) = pick(r, split_name);
+            let (b, a) = (b.and_then(|b| cell(b, sc)), a.and_then(|a| cell(a, sc)));
+            let paper = TABLE_I[k].get(i);
+            let p = |j: usize| paper.map_or(String::new(), |p| format!(" (paper {:.2} -> {:.2})", p[j], p[j + 1]));
+            let _ = write!(
+                line,
+                " {} -> {}{} | {} -> {}{} |",
+                num(b.map(|x| x.0)),
+                num(a.map(|x| x.0)),
+                p(0),
+                num(b.map(|x| x.1)),
+                num(a.map(|x| x.1)),
+                p(2)
+            );
+        }
+        let _ = writeln!(md, "{line}");
+    }
+    let mut line = "| **average** |".to_string();
+    for (i, r) in rows.iter().enumerate() {
+        let (b, a) = pick(r, split_name);
+        let (b, a) = (b.and_then(average), a.and_then(average));
+        let p = TABLE_I_AVERAGES.get(i).map_or(String::new(), |p| format!(" (paper {:.2} -> {:.2})", p[0], p[1]));
+        let _ = write!(
+            line,
+            " **{} -> {}**{p} | {} -> {} |",
+            num(b.map(|x| x.0)),
+            num(a.map(|x| x.0)),
+            num(b.map(|x| x.1)),
+            num(a.map(|x| x.1))
+        );
+    }
+    let _ = writeln!(md, "{line}");
+    md
+}
+
+/// Table II, ours beside the paper's: per scenario, success and navigation error with both modalities,
+/// speech alone and gesture alone, for one split.
+pub fn table_two(both: &Value, verbal: &Value, gesture: &Value, split_name: &str) -> String {
+    let mut md = String::from(
+        "| scenario | success: both | verbal | gesture | error m: both | verbal | gesture | paper: success both / verbal / gesture | paper: error |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let reports = [both, verbal, gesture].map(|e| split(e, split_name));
+    for (k, sc) in SCENARIOS.iter().enumerate() {
+        let c: Vec<Option<(f64, f64)>> = reports.iter().map(|r| r.and_then(|r| cell(r, sc))).collect();
+        let (ps, pe) = TABLE_II[k];
+        let _ = writeln!(
+            md,
+            "| {sc} | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.2} / {:.2} / {:.2} |",
+            num(c[0].map(|x| x.0)),
+            num(c[1].map(|x| x.0)),
+            num(c[2].map(|x| x.0)),
+            num(c[0].map(|x| x.1)),
+            num(c[1].map(|x| x.1)),
+            num(c[2].map(|x| x.1)),
+            ps[0],
+            ps[1],
+            ps[2],
+            pe[0],
+            pe[1],
+            pe[2]
+        );
+    }
+    let a: Vec<Option<(f64, f64)>> = reports.iter().map(|r| r.and_then(average)).collect();
+    let mean = |t: usize, j: usize| {
+        TABLE_II.iter().map(|r| if t == 0 { r.0[j] } else { r.1[j] }).sum::<f64>() / TABLE_II.len() as f64
+    };
+    let _ = writeln!(
+        md,
+        "| **average** | {} | {} | {} | {} | {} | {} | {:.2} / {:.2} / {:.2} | {:.2} / {:.2} / {:.2} |",
+        num(a[0].map(|x| x.0)),
+        num(a[1].map(|x| x.0)),
+        num(a[2].map(|x| x.0)),
+        num(a[0].map(|x| x.1)),
+        num(a[1].map(|x| x.1)),
+        num(a[2].map(|x| x.1)),
+        mean(0, 0),
+        mean(0, 1),
+        mean(0, 2),
+        mean(1, 0),
+        mean(1, 1),
+        mean(1, 2)
+    );
+    md
+}
+
+/// Whether both modalities beat either alone on success in every scenario (the paper's finding), and the
+/// scenarios where they do not.
+pub fn both_beats_either(both: &Value, verbal: &Value, gesture: &Value, split_name: &str) -> Vec<String> {
+    let r = [both, verbal, gesture].map(|e| split(e, split_name));
+    SCENARIOS
+        .iter()
+        .filter(|sc| {
+            let c: Vec<Option<f64>> = r.iter().map(|x| x.and_then(|x| cell(x, sc)).map(|v| v.0)).collect();
+            !matches!((c[0], c[1], c[2]), (Some(b), Some(v), Some(g)) if b > v && b > g)
+        })
+        .map(|s| s.to_string())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn eval(success: f64) -> Value {
+        let scenarios: serde_json::Map<String, Value> = SCENARIOS
+            .iter()
+            .map(|s| (s.to_string(), serde_json::json!({"success_rate": success, "navigation_error_m": 1.0 - success})))
+            .collect();
+        serde_json::json!({"reports": [{"split": "training", "scenarios": scenarios, "success_rate": success,
+            "navigation_error_m": 1.0 - success}]})
+    }
+
+    #[test]
+    fn the_paper_s_averages_are_its_tables_means() {
+        for (i, avg) in TABLE_I_AVERAGES.iter().enumerate() {
+            let before = TABLE_I.iter().map(|r| r[i][0]).sum::<f64>() / 6.0;
+            let after = TABLE_I.iter().map(|r| r[i][1]).sum::<f64>() / 6.0;
+            assert!((before - avg[0]).abs() < 0.005 && (after - avg[1]).abs() < 0.005, "subject {i}: {before} {after}");
+        }
+        // V-E: gesture only averages 19.83 %; speech only's error 1.6817 m, both's 0.4317 m.
+        let g = TABLE_II.iter().map(|r| r.0[2]).sum::<f64>() / 6.0;
+        let (ev, eb) = (TABLE_II.iter().map(|r| r.1[1]).sum::<f64>() / 6.0, TABLE_II.iter().map(|r| r.1[0]).sum::<f64>() / 6.0);
+        assert!((g - 0.1983).abs() < 1e-3 && (ev - 1.6817).abs() < 1e-3 && (eb - 0.4317).abs() < 1e-3);
+    }
+
+    #[test]
+    fn tables_put_ours_beside_the_paper_s() {
+        let (b, a) = (eval(0.5), eval(0.9));
+        let t = table_one(&[Adaptation { subject: "2", before: &b, after: &a }], "training");
+        assert!(t.contains("| go-there | 0.50 -> 0.90 (paper 0.66 -> 0.87) | 0.50 -> 0.10 (paper 0.71 -> 0.53) |"), "{t}");
+        assert!(t.contains("**0.50 -> 0.90** (paper 0.74 -> 0.95)"), "{t}");
+        let t2 = table_two(&a, &b, &eval(0.2), "training");
+        assert!(t2.contains("| zigzag | 0.90 | 0.50 | 0.20 |"), "{t2}");
+        assert!(both_beats_either(&a, &b, &eval(0.2), "training").is_empty());
+        assert_eq!(both_beats_either(&b, &a, &eval(0.2), "training").len(), 6);
+    }
+}
