@@ -55,6 +55,13 @@ pub struct NavConfig {
     pub gesture_noise_m: f32,
     /// Each of gesture and speech dropped with this probability per episode (the ablation). Default 0.
     pub modality_dropout: f32,
+    /// Gesture augmentation for other people's styles: with this probability per training episode the two
+    /// arms swap places in the gesture command (the other hand making the same gesture: handedness).
+    /// Default 0.
+    pub gesture_swap_arms: f32,
+    /// ... and each arm's segments turned toward (factor < 1) or away from (> 1) hanging straight down by a
+    /// factor drawn per episode from this range (gesture amplitude). Default [1, 1] (off).
+    pub gesture_amplitude: [f32; 2],
     /// DAgger: rounds of rollouts, labels, aggregation and refitting. Default 8.
     pub dagger_iterations: usize,
     /// DAgger's mixture: in round k the expert drives each step with probability dagger_beta^k (0: the
@@ -132,6 +139,8 @@ impl Default for NavConfig {
             catch_up_s: 2.0,
             gesture_noise_m: 0.01,
             modality_dropout: 0.0,
+            gesture_swap_arms: 0.0,
+            gesture_amplitude: [1.0, 1.0],
             dagger_iterations: 8,
             dagger_beta: 0.5,
             robots_per_episode: 6,
@@ -180,6 +189,7 @@ impl ConfigFile for NavConfig {
         for (k, p) in [
             ("cue_probability", self.cue_probability),
             ("modality_dropout", self.modality_dropout),
+            ("gesture_swap_arms", self.gesture_swap_arms),
             ("holdout", self.holdout),
             ("terrain_uniform_share", self.terrain_uniform_share),
         ] {
@@ -203,6 +213,10 @@ impl ConfigFile for NavConfig {
         }
         if !(self.min_input_std > 0.0) {
             return bad("min_input_std", "expected a positive standard deviation");
+        }
+        let [a, b] = self.gesture_amplitude;
+        if !(a > 0.0 && a <= b && b <= 3.0) {
+            return bad("gesture_amplitude", "expected [low, high] with 0 < low <= high <= 3");
         }
         if self.eval_scales.is_empty() || self.eval_scales.iter().any(|s| !(*s > 0.0)) {
             return bad("eval_scales", "expected positive scale factors");

@@ -181,6 +181,52 @@ pub struct RobotView<'a> {
     pub previous_goal_world: Option<Vec3>,
 }
 
+/// A person's gesture style, as training's augmentation draws it per episode (`nav.gesture_swap_arms`,
+/// `nav.gesture_amplitude`): the other arm making the gesture, and arms raised less or more.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GestureStyle {
+    pub swap_arms: bool,
+    pub amplitude: f32,
+}
+
+impl Default for GestureStyle {
+    fn default() -> Self {
+        Self { swap_arms: false, amplitude: 1.0 }
+    }
+}
+
+impl GestureStyle {
+    /// Draws a style from `cfg`'s ranges; draws nothing where they are off (so runs without them are unchanged).
+    pub fn draw(cfg: &crate::config::NavConfig, rng: &mut Rng) -> Self {
+        let swap_arms = cfg.gesture_swap_arms > 0.0 && rng.unit() < cfg.gesture_swap_arms;
+        let [a, b] = cfg.gesture_amplitude;
+        let amplitude = if a < b { rng.uniform(a, b) } else { a };
+        Self { swap_arms, amplitude }
+    }
+
+    /// Applies the style to a gesture command (`interaction::gesture`: the right arm's two unit segments,
+    /// then the left arm's, then the shoulder line, the shoulders' midpoint and the heading).
+    pub fn apply(&self, m: &mut [f32]) {
+        if self.swap_arms {
+            for k in 0..6 {
+                m.swap(k, 6 + k);
+            }
+        }
+        if self.amplitude != 1.0 {
+            for seg in 0..4 {
+                let d = Vec3::new(m[3 * seg], m[3 * seg + 1], m[3 * seg + 2]);
+                if d.length() < 1e-6 {
+                    continue;
+                }
+                let down = Vec3::NEG_Z;
+                let v = down + (d - down) * self.amplitude;
+                let v = if v.length() > 1e-6 { v.normalize() } else { down };
+                m[3 * seg..3 * seg + 3].copy_from_slice(&v.to_array());
+            }
+        }
+    }
+}
+
 /// Which of the person's modalities reach the policy (the modality ablation, paper V-E): the other is
 /// masked for the whole episode, as training's modality dropout masks it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
@@ -219,6 +265,8 @@ pub struct Perception {
     gesture_noise_m: f32,
     drop_gesture: bool,
     drop_text: bool,
+    /// Gesture augmentation drawn for the episode: the arms swapped, and the amplitude factor.
+    style: GestureStyle,
     /// The wording heard for each command this episode.
     wording: HashMap<String, String>,
 }
@@ -232,8 +280,15 @@ impl Perception {
             gesture_noise_m: if augment { gesture_noise_m } else { 0.0 },
             drop_gesture: dropped.0,
             drop_text: dropped.1,
+            style: GestureStyle::default(),
             wording: HashMap::new(),
         }
+    }
+
+    /// The same with the episode's gesture style (training's augmentation).
+    pub fn with_style(mut self, style: GestureStyle) -> Self {
+        self.style = style;
+        self
     }
 
     /// The row of `robot` at `cue` into `out`, its draws (the wording, the noise) from `rng`.
@@ -274,6 +329,9 @@ impl Perception {
         let sigma = self.gesture_noise_m;
         let mut noise = || sigma * rng.normal();
         layout.row(&obs, Some(&mut noise), out);
+        if obs.human.is_some() {
+            self.style.apply(&mut out[..GESTURE_DIM]);
+        }
     }
 }
 
@@ -286,6 +344,30 @@ pub(crate) fn test_layout(velocity: bool, previous_goal: bool, command_clock: bo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gesture_styles_swap_the_arms_and_raise_or_lower_them_and_draw_nothing_when_off() {
+        // Right arm straight out to the side (+y), left arm hanging, then the shoulder line, midpoint, heading.
+        let m0: Vec<f32> =
+            [0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 2.0, 0.1, 3.0].to_vec();
+        let mut m = m0.clone();
+        GestureStyle { swap_arms: true, amplitude: 1.0 }.apply(&mut m);
+        assert_eq!(&m[0..6], &m0[6..12]);
+        assert_eq!(&m[6..12], &m0[0..6]);
+        assert_eq!(&m[12..], &m0[12..], "the shoulders and heading stay");
+        let mut m = m0.clone();
+        GestureStyle { swap_arms: false, amplitude: 0.5 }.apply(&mut m);
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!((m[1] - h).abs() < 1e-6 && (m[2] + h).abs() < 1e-6, "half-way down: {:?}", &m[0..3]);
+        assert_eq!(&m[6..], &m0[6..], "a hanging arm stays hanging");
+        let mut zero = vec![0.0; GESTURE_DIM];
+        GestureStyle { swap_arms: true, amplitude: 1.2 }.apply(&mut zero);
+        assert!(zero.iter().all(|v| *v == 0.0), "no person: no gesture");
+        let cfg = crate::config::NavConfig::default();
+        let (mut a, b) = (Rng::seed(3), Rng::seed(3));
+        assert_eq!(GestureStyle::draw(&cfg, &mut a), GestureStyle::default());
+        assert_eq!(a.clone().next_u64(), b.clone().next_u64(), "off: no draws");
+    }
 
     use test_layout as layout_with;
 

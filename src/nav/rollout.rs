@@ -6,7 +6,7 @@
 use super::cueing::Cueing;
 use super::data::Dataset;
 use super::episode::NavEpisode;
-use super::obs::{Modalities, NavLayout, Perception, Vocabulary};
+use super::obs::{GestureStyle, Modalities, NavLayout, Perception, Vocabulary};
 use super::policy::NavPolicy;
 use super::source::{DaggerMix, EpisodeRobots, Expert, NavSource, Policy};
 use crate::config::{NavConfig, ObstacleConfig, PlannerConfig};
@@ -106,7 +106,8 @@ pub fn rollout(rs: &RolloutSetup, ep: &NavEpisode, driver: Driver, opt: &Rollout
             let p = if opt.augment { rs.cfg.modality_dropout } else { 0.0 };
             let (g, t) = opt.modalities.masked();
             let dropped = (r.unit() < p || g, r.unit() < p || t);
-            Perception::new(opt.augment, rs.cfg.gesture_noise_m, dropped)
+            let style = if opt.augment { GestureStyle::draw(rs.cfg, r) } else { GestureStyle::default() };
+            Perception::new(opt.augment, rs.cfg.gesture_noise_m, dropped).with_style(style)
         })
         .collect();
     let mut next_push: Vec<f64> = rngs.iter_mut().map(|r| f64::from(r.exponential(rs.cfg.push_interval_s))).collect();

@@ -53,15 +53,32 @@ pub fn grid_points<'a>(grid: &'a GridConfig, world_from_base: &Pose) -> impl Ite
 }
 
 /// Casts rays straight down onto the terrain (fixed colliders only) on `grid` around `world_from_base`.
+///
+/// The rays are cast at each fixed collider directly (the terrain is a handful of them), not through the
+/// broad phase's tree, which holds every robot's links too: with many robots in a world most of a ray's walk
+/// down that tree was through robots the filter then refuses. The hits are the same: the nearest of the
+/// fixed colliders' own ray casts.
 pub fn heightmap(world: &PhysicsWorld, grid: &GridConfig, world_from_base: &Pose) -> HeightMap {
-    let query = world.query_pipeline_with_filter(QueryFilter::only_fixed());
+    let filter = QueryFilter::only_fixed();
+    let fixed: Vec<(&Collider, Aabb)> = world
+        .colliders
+        .iter()
+        .filter(|(h, c)| filter.test(&world.bodies, *h, c))
+        .map(|(_, c)| (c, c.compute_aabb()))
+        .collect();
     let start_z = world_from_base.translation.z + grid.ray_start_above_base_m;
     let floor = world_from_base.translation.z - grid.ray_length_m;
     let cast = |p: Vec3| {
         let ray = Ray::new(Vec3::new(p.x, p.y, start_z), Vec3::NEG_Z);
         let max_toi = start_z - floor;
-        match query.cast_ray(&ray, max_toi, true) {
-            Some((_, toi)) => start_z - toi,
+        let inside = |b: &Aabb| p.x >= b.mins.x && p.x <= b.maxs.x && p.y >= b.mins.y && p.y <= b.maxs.y;
+        let nearest = fixed
+            .iter()
+            .filter(|(_, b)| inside(b))
+            .filter_map(|(c, _)| c.shape().cast_ray(c.position(), &ray, max_toi, true))
+            .fold(None, |best: Option<f32>, toi| Some(best.map_or(toi, |b| b.min(toi))));
+        match nearest {
+            Some(toi) => start_z - toi,
             None => floor,
         }
     };
