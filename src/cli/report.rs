@@ -3,7 +3,8 @@
 //! report), and kept in the output directory: a rerun reuses whatever is already there (delete a file to
 //! remake it). Fig. 5 (the data set), Table I (adaptation to novel users: the base policy on each new subject,
 //! fine-tuned on that subject's sessions, evaluated again) and Table II (the modality ablation: a policy
-//! trained with each modality masked with probability 0.1, evaluated with both, speech only, gesture only).
+//! trained with each modality masked with probability 0.1, evaluated with both, speech only, gesture only);
+//! the tables as Markdown in DIR/README.md and as bar charts (`table1.svg`, `table2.svg`).
 
 use crate::eval::paper::{self, Adaptation};
 use anyhow::Context;
@@ -102,6 +103,10 @@ fn run_lure(args: &[String], out: &Path, stdout: bool, shown: &str) -> anyhow::R
     Ok(())
 }
 
+fn write(p: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))
+}
+
 fn read_json(p: &Path) -> anyhow::Result<Value> {
     let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not a lure eval nav --json output", p.display()))
@@ -181,6 +186,8 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
         a.base
     );
     md.push_str(&paper::table_one(&rows, "training"));
+    write(&a.out.join("table1.svg"), &paper::table_one_svg(&rows, "training"))?;
+    md.push_str("\n![Table I](table1.svg)\n");
     md.push_str("\nThe subject's held-out sessions (never fine-tuned on; a few episodes, so each is a large share):\n\n");
     md.push_str(&paper::table_one(&rows, "held-out"));
     md.push_str("\nCommands:\n\n```sh\n");
@@ -228,6 +235,8 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
              (the gesture masked) and with gesture alone. Training sessions:\n"
         );
         md.push_str(&paper::table_two(&by[0], &by[1], &by[2], "training"));
+        write(&a.out.join("table2.svg"), &paper::table_two_svg(&by[0], &by[1], &by[2], "training"))?;
+        md.push_str("\n![Table II](table2.svg)\n");
         md.push_str("\nHeld-out sessions:\n\n");
         md.push_str(&paper::table_two(&by[0], &by[1], &by[2], "held-out"));
         for split in ["training", "held-out"] {

@@ -168,6 +168,82 @@ pub fn both_beats_either(both: &Value, verbal: &Value, gesture: &Value, split_na
         .collect()
 }
 
+/// A grouped bar chart (values in [0, 1]) as SVG: one group per label, one bar per series in each.
+pub fn bars_svg(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>>)]) -> String {
+    const COLORS: [&str; 6] = ["#e53935", "#42a5f5", "#66bb6a", "#9e9e9e", "#8d6e63", "#ffb300"];
+    let (bar, gap, h, top, left) = (14.0, 18.0, 200.0, 40.0, 40.0);
+    let group_w = bar * series.len() as f64 + gap;
+    let width = left + group_w * groups.len() as f64 + 20.0;
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.0}\" height=\"{:.0}\" font-family=\"sans-serif\" font-size=\"11\">\n\
+         <text x=\"{left}\" y=\"16\" font-size=\"13\">{title}</text>\n",
+        top + h + 70.0
+    );
+    for k in 0..=4 {
+        let y = top + h - h * k as f64 / 4.0;
+        let _ = writeln!(svg, "<line x1=\"{left}\" x2=\"{:.0}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"4\" y=\"{:.1}\">{:.2}</text>", width - 10.0, y + 4.0, k as f64 / 4.0);
+    }
+    for (g, (label, values)) in groups.iter().enumerate() {
+        let x0 = left + g as f64 * group_w;
+        for (k, v) in values.iter().enumerate() {
+            let Some(v) = v else { continue };
+            let bh = h * v.clamp(0.0, 1.0);
+            let _ = writeln!(
+                svg,
+                "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{bar}\" height=\"{bh:.1}\" fill=\"{}\"><title>{label}, {}: {v:.3}</title></rect>",
+                x0 + bar * k as f64,
+                top + h - bh,
+                COLORS[k % COLORS.len()],
+                series[k]
+            );
+        }
+        let _ = writeln!(svg, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\">{label}</text>", x0, top + h + 14.0);
+    }
+    for (k, name) in series.iter().enumerate() {
+        let (x, y) = (left + 150.0 * (k % 3) as f64, top + h + 34.0 + 14.0 * (k / 3) as f64);
+        let _ = writeln!(svg, "<rect x=\"{x}\" y=\"{:.1}\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{y:.1}\">{name}</text>", y - 9.0, COLORS[k % COLORS.len()], x + 14.0);
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// Table I as bars: per new subject, success before and after, ours and the paper's.
+pub fn table_one_svg(rows: &[Adaptation], split_name: &str) -> String {
+    let groups: Vec<(String, Vec<Option<f64>>)> = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let ours = |e: &Value| split(e, split_name).and_then(average).map(|x| x.0);
+            let paper = TABLE_I_AVERAGES.get(i);
+            (format!("subject {}", r.subject), vec![ours(r.before), ours(r.after), paper.map(|p| p[0]), paper.map(|p| p[1])])
+        })
+        .collect();
+    bars_svg(
+        &format!("Table I: success on new users before and after adaptation ({split_name} sessions)"),
+        &["ours, before", "ours, after", "paper, before", "paper, after"],
+        &groups,
+    )
+}
+
+/// Table II as bars: per scenario, success with both modalities, speech alone, gesture alone.
+pub fn table_two_svg(both: &Value, verbal: &Value, gesture: &Value, split_name: &str) -> String {
+    let reports = [both, verbal, gesture].map(|e| split(e, split_name));
+    let groups: Vec<(String, Vec<Option<f64>>)> = SCENARIOS
+        .iter()
+        .enumerate()
+        .map(|(k, sc)| {
+            let mut v: Vec<Option<f64>> = reports.iter().map(|r| r.and_then(|r| cell(r, sc)).map(|x| x.0)).collect();
+            v.extend(TABLE_II[k].0.iter().map(|p| Some(*p)));
+            (sc.to_string(), v)
+        })
+        .collect();
+    bars_svg(
+        &format!("Table II: success by modality ({split_name} sessions)"),
+        &["ours, both", "ours, verbal", "ours, gesture", "paper, both", "paper, verbal", "paper, gesture"],
+        &groups,
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -204,5 +280,9 @@ mod tests {
         assert!(t2.contains("| zigzag | 0.90 | 0.50 | 0.20 |"), "{t2}");
         assert!(both_beats_either(&a, &b, &eval(0.2), "training").is_empty());
         assert_eq!(both_beats_either(&b, &a, &eval(0.2), "training").len(), 6);
+        let svg = table_one_svg(&[Adaptation { subject: "2", before: &b, after: &a }], "training");
+        assert!(svg.starts_with("<svg") && svg.contains("subject 2, ours, after: 0.900") && svg.contains("paper, before: 0.740"), "{svg}");
+        let svg = table_two_svg(&a, &b, &eval(0.2), "training");
+        assert!(svg.contains("zigzag, ours, gesture: 0.200") && svg.contains("zigzag, paper, verbal: 0.000"), "{svg}");
     }
 }
