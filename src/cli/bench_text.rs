@@ -6,8 +6,8 @@
 use crate::interaction::grounding::{Grounding, grounded_share};
 use crate::interaction::paraphrase::Paraphrases;
 use crate::interaction::text::{EncoderSpec, separation};
-use std::path::PathBuf;
 use serde_json::json;
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -78,10 +78,20 @@ pub fn run(a: TextArgs) -> anyhow::Result<ExitCode> {
     }
     for r in rows.iter().filter(|r| !r["grounding"].is_null()) {
         let misses = r["grounding"]["misses"].as_array().map_or(&[][..], Vec::as_slice);
-        outln!("\n{}: {} of {} wordings not understood as their command:", r["identity"], misses.len(), r["grounding"]["wordings"]);
+        outln!(
+            "\n{}: {} of {} wordings not understood as their command:",
+            r["identity"],
+            misses.len(),
+            r["grounding"]["wordings"]
+        );
         for m in misses {
-            outln!("  \"{}\" ({}) -> {} ({:.2})", m["said"].as_str().unwrap_or_default(), m["meant"].as_str().unwrap_or_default(),
-                m["understood"].as_str().unwrap_or("not understood"), m["similarity"].as_f64().unwrap_or_default());
+            outln!(
+                "  \"{}\" ({}) -> {} ({:.2})",
+                m["said"].as_str().unwrap_or_default(),
+                m["meant"].as_str().unwrap_or_default(),
+                m["understood"].as_str().unwrap_or("not understood"),
+                m["similarity"].as_f64().unwrap_or_default()
+            );
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -182,7 +182,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// Rewords the sessions' commands (`--wordings`) and grounds them (unless `--no-grounding`), then embeds
-/// what the policy will hear.
+/// what the policy will hear where that changed.
 fn verbal_input(a: &NavEvalArgs, ctx: &mut crate::nav::context::NavContext) -> anyhow::Result<VerbalInput> {
     let meant = wordings::commands_of(&ctx.scenes);
     let mut v = VerbalInput::default();
@@ -196,8 +196,10 @@ fn verbal_input(a: &NavEvalArgs, ctx: &mut crate::nav::context::NavContext) -> a
         let p = Paraphrases::load(None)?;
         let g = Grounding::new(enc.as_ref(), &p)?;
         let rules = crate::config::load::<crate::config::DeployConfig>(None, &[])?.value.grounding;
-        v.grounding = Some(wordings::ground(&mut ctx.scenes, Some(&meant), enc.as_ref(), &g, &p, &rules)?);
+        v.grounding = Some(wordings::ground(&mut ctx.scenes, &meant, enc.as_ref(), &g, &p, &rules)?);
     }
-    ctx.texts = crate::nav::context::texts(&ctx.scenes, &a.input.encoder)?;
+    if wordings::commands_of(&ctx.scenes) != meant {
+        ctx.texts = crate::nav::context::texts(&ctx.scenes, &a.input.encoder)?;
+    }
     Ok(v)
 }

@@ -123,7 +123,10 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
         v.extend(a.sets.iter().flat_map(|x| [s("--set"), x.clone()]));
         v
     };
-    let with_sets = |mut v: Vec<String>| {
+    // `lure train nav --method lure` on the data with `extra`, then the `--set`s.
+    let train_lure = |extra: &[&str]| -> Vec<String> {
+        let mut v = vec![s("train"), s("nav"), s("--method"), s("lure"), s("--data"), data.clone()];
+        v.extend(extra.iter().map(|x| s(x)));
         v.extend(a.sets.iter().flat_map(|x| [s("--set"), x.clone()]));
         v
     };
@@ -154,20 +157,8 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
         let before = dir.join(format!("before-s{subject}.json"));
         cmds.push(step(&eval(&a.base, subject, &[]), &before, true)?);
         let tuned = dir.join(format!("lure-s{subject}.safetensors"));
-        let train = with_sets(vec![
-            s("train"),
-            s("nav"),
-            s("--method"),
-            s("lure"),
-            s("--data"),
-            data.clone(),
-            s("--subject"),
-            subject.clone(),
-            s("--init"),
-            a.base.clone(),
-            s("--out"),
-            tuned.display().to_string(),
-        ]);
+        let tuned_s = tuned.display().to_string();
+        let train = train_lure(&["--subject", subject, "--init", &a.base, "--out", &tuned_s]);
         cmds.push(train_step(&train, &tuned, false)?);
         let after = dir.join(format!("after-s{subject}.json"));
         cmds.push(step(&eval(&tuned.display().to_string(), subject, &[]), &after, true)?);
@@ -188,7 +179,9 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
     md.push_str(&paper::table_one(&rows, "training"));
     write(&a.out.join("table1.svg"), &paper::table_one_svg(&rows, "training"))?;
     md.push_str("\n![Table I](table1.svg)\n");
-    md.push_str("\nThe subject's held-out sessions (never fine-tuned on; a few episodes, so each is a large share):\n\n");
+    md.push_str(
+        "\nThe subject's held-out sessions (never fine-tuned on; a few episodes, so each is a large share):\n\n",
+    );
     md.push_str(&paper::table_one(&rows, "held-out"));
     md.push_str("\nCommands:\n\n```sh\n");
     cmds.iter().for_each(|c| md.push_str(&format!("{c}\n")));
@@ -203,20 +196,8 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
             Some(p) => p.clone(),
             None => {
                 let p = dir.join("lure-masked.safetensors");
-                let train = with_sets(vec![
-                    s("train"),
-                    s("nav"),
-                    s("--method"),
-                    s("lure"),
-                    s("--data"),
-                    data.clone(),
-                    s("--out"),
-                    p.display().to_string(),
-                    s("--set"),
-                    s("nav.seed=1"),
-                    s("--set"),
-                    s("nav.modality_dropout=0.1"),
-                ]);
+                let out = p.display().to_string();
+                let train = train_lure(&["--out", &out, "--set", "nav.seed=1", "--set", "nav.modality_dropout=0.1"]);
                 cmds.push(train_step(&train, &p, true)?);
                 p
             }

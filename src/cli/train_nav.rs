@@ -54,10 +54,13 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         Some(b) => Some(crate::nav::policy::policy_file(&b.to_string_lossy())?),
         None => None,
     };
-    let start = base.as_deref().map_or(Start::Fresh, Start::FineTune);
-    let first = match &base {
-        Some(b) => crate::nav::train::rounds_done(&crate::nav::policy::NavPolicy::load(b, &ctx.layout).context("--init")?),
-        None => 0,
+    let (start, first) = match &base {
+        Some(b) => {
+            let p = crate::nav::policy::NavPolicy::load(b, &ctx.layout).context("--init")?;
+            let first = crate::nav::train::rounds_done(&p);
+            (Start::FineTune(Box::new(p)), first)
+        }
+        None => (Start::Fresh, 0),
     };
     let (mut policy, rounds) = train(&rs, &train_eps, a.method, start, Some(checkpoint), |r: &Round| {
         let mut held = if r.held_share.is_finite() {

@@ -61,7 +61,11 @@ pub struct Adaptation<'a> {
 pub fn table_one(rows: &[Adaptation], split_name: &str) -> String {
     let mut md = String::new();
     let subjects: Vec<String> = rows.iter().map(|r| format!("subject {}", r.subject)).collect();
-    let _ = writeln!(md, "| scenario | {} |", subjects.iter().map(|s| format!("{s}: success | {s}: error m")).collect::<Vec<_>>().join(" | "));
+    let _ = writeln!(
+        md,
+        "| scenario | {} |",
+        subjects.iter().map(|s| format!("{s}: success | {s}: error m")).collect::<Vec<_>>().join(" | ")
+    );
     let _ = writeln!(md, "|---|{}", "---|---|".repeat(rows.len()));
     fn pick<'a>(r: &Adaptation<'a>, split_name: &str) -> (Option<&'a Value>, Option<&'a Value>) {
         (split(r.before, split_name), split(r.after, split_name))
@@ -181,7 +185,13 @@ pub fn bars_svg(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>
     );
     for k in 0..=4 {
         let y = top + h - h * k as f64 / 4.0;
-        let _ = writeln!(svg, "<line x1=\"{left}\" x2=\"{:.0}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"4\" y=\"{:.1}\">{:.2}</text>", width - 10.0, y + 4.0, k as f64 / 4.0);
+        let _ = writeln!(
+            svg,
+            "<line x1=\"{left}\" x2=\"{:.0}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"4\" y=\"{:.1}\">{:.2}</text>",
+            width - 10.0,
+            y + 4.0,
+            k as f64 / 4.0
+        );
     }
     for (g, (label, values)) in groups.iter().enumerate() {
         let x0 = left + g as f64 * group_w;
@@ -201,7 +211,13 @@ pub fn bars_svg(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>
     }
     for (k, name) in series.iter().enumerate() {
         let (x, y) = (left + 150.0 * (k % 3) as f64, top + h + 34.0 + 14.0 * (k / 3) as f64);
-        let _ = writeln!(svg, "<rect x=\"{x}\" y=\"{:.1}\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{y:.1}\">{name}</text>", y - 9.0, COLORS[k % COLORS.len()], x + 14.0);
+        let _ = writeln!(
+            svg,
+            "<rect x=\"{x}\" y=\"{:.1}\" width=\"10\" height=\"10\" fill=\"{}\"/><text x=\"{:.1}\" y=\"{y:.1}\">{name}</text>",
+            y - 9.0,
+            COLORS[k % COLORS.len()],
+            x + 14.0
+        );
     }
     svg.push_str("</svg>\n");
     svg
@@ -215,7 +231,10 @@ pub fn table_one_svg(rows: &[Adaptation], split_name: &str) -> String {
         .map(|(i, r)| {
             let ours = |e: &Value| split(e, split_name).and_then(average).map(|x| x.0);
             let paper = TABLE_I_AVERAGES.get(i);
-            (format!("subject {}", r.subject), vec![ours(r.before), ours(r.after), paper.map(|p| p[0]), paper.map(|p| p[1])])
+            (
+                format!("subject {}", r.subject),
+                vec![ours(r.before), ours(r.after), paper.map(|p| p[0]), paper.map(|p| p[1])],
+            )
         })
         .collect();
     bars_svg(
@@ -266,7 +285,8 @@ mod tests {
         }
         // V-E: gesture only averages 19.83 %; speech only's error 1.6817 m, both's 0.4317 m.
         let g = TABLE_II.iter().map(|r| r.0[2]).sum::<f64>() / 6.0;
-        let (ev, eb) = (TABLE_II.iter().map(|r| r.1[1]).sum::<f64>() / 6.0, TABLE_II.iter().map(|r| r.1[0]).sum::<f64>() / 6.0);
+        let (ev, eb) =
+            (TABLE_II.iter().map(|r| r.1[1]).sum::<f64>() / 6.0, TABLE_II.iter().map(|r| r.1[0]).sum::<f64>() / 6.0);
         assert!((g - 0.1983).abs() < 1e-3 && (ev - 1.6817).abs() < 1e-3 && (eb - 0.4317).abs() < 1e-3);
     }
 
@@ -274,14 +294,22 @@ mod tests {
     fn tables_put_ours_beside_the_paper_s() {
         let (b, a) = (eval(0.5), eval(0.9));
         let t = table_one(&[Adaptation { subject: "2", before: &b, after: &a }], "training");
-        assert!(t.contains("| go-there | 0.50 -> 0.90 (paper 0.66 -> 0.87) | 0.50 -> 0.10 (paper 0.71 -> 0.53) |"), "{t}");
+        assert!(
+            t.contains("| go-there | 0.50 -> 0.90 (paper 0.66 -> 0.87) | 0.50 -> 0.10 (paper 0.71 -> 0.53) |"),
+            "{t}"
+        );
         assert!(t.contains("**0.50 -> 0.90** (paper 0.74 -> 0.95)"), "{t}");
         let t2 = table_two(&a, &b, &eval(0.2), "training");
         assert!(t2.contains("| zigzag | 0.90 | 0.50 | 0.20 |"), "{t2}");
         assert!(both_beats_either(&a, &b, &eval(0.2), "training").is_empty());
         assert_eq!(both_beats_either(&b, &a, &eval(0.2), "training").len(), 6);
         let svg = table_one_svg(&[Adaptation { subject: "2", before: &b, after: &a }], "training");
-        assert!(svg.starts_with("<svg") && svg.contains("subject 2, ours, after: 0.900") && svg.contains("paper, before: 0.740"), "{svg}");
+        assert!(
+            svg.starts_with("<svg")
+                && svg.contains("subject 2, ours, after: 0.900")
+                && svg.contains("paper, before: 0.740"),
+            "{svg}"
+        );
         let svg = table_two_svg(&a, &b, &eval(0.2), "training");
         assert!(svg.contains("zigzag, ours, gesture: 0.200") && svg.contains("zigzag, paper, verbal: 0.000"), "{svg}");
     }

@@ -50,10 +50,10 @@ pub struct GroundingTally {
 }
 
 /// Replaces every command with the command it is understood as, dropping those not understood. `meant`
-/// holds each episode's commands before rewording (`None`: as they are now), to tell right from wrong.
+/// holds each episode's commands before rewording ([`commands_of`]), to tell right from wrong.
 pub fn ground(
     scenes: &mut [(PathBuf, Scene)],
-    meant: Option<&[Vec<Vec<String>>]>,
+    meant: &[Vec<Vec<String>>],
     enc: &dyn TextEncoder,
     grounding: &Grounding,
     paraphrases: &Paraphrases,
@@ -63,12 +63,8 @@ pub fn ground(
     let mut cache: HashMap<String, Option<String>> = HashMap::new();
     for (s, (_, scene)) in scenes.iter_mut().enumerate() {
         for (k, e) in scene.episodes.iter_mut().enumerate() {
-            let before: Vec<String> = match meant {
-                Some(m) => m[s][k].clone(),
-                None => e.commands.iter().map(|(_, t)| t.clone()).collect(),
-            };
             let mut kept = Vec::with_capacity(e.commands.len());
-            for ((t, text), was) in e.commands.drain(..).zip(before) {
+            for ((t, text), was) in e.commands.drain(..).zip(&meant[s][k]) {
                 let u = match cache.get(&text) {
                     Some(u) => u.clone(),
                     None => {
@@ -79,7 +75,7 @@ pub fn ground(
                     }
                 };
                 tally.inputs += 1;
-                let meant_command = paraphrases.command_of(&was);
+                let meant_command = paraphrases.command_of(was);
                 match u {
                     Some(c) => {
                         if Some(c.as_str()) == meant_command {
@@ -100,7 +96,10 @@ pub fn ground(
 
 /// Each episode's commands, per scene: what `ground` compares with.
 pub fn commands_of(scenes: &[(PathBuf, Scene)]) -> Vec<Vec<Vec<String>>> {
-    scenes.iter().map(|(_, s)| s.episodes.iter().map(|e| e.commands.iter().map(|(_, t)| t.clone()).collect()).collect()).collect()
+    scenes
+        .iter()
+        .map(|(_, s)| s.episodes.iter().map(|e| e.commands.iter().map(|(_, t)| t.clone()).collect()).collect())
+        .collect()
 }
 
 #[cfg(test)]
@@ -120,8 +119,13 @@ mod tests {
     fn the_held_out_wordings_are_in_no_list_training_or_grounding_uses() {
         let p = Paraphrases::load(None).unwrap();
         let h = Paraphrases::parse(HELD_OUT, "data/wordings-heldout.toml").unwrap();
-        let known: std::collections::HashSet<String> =
-            p.commands().iter().flat_map(|c| p.of(c)).chain(p.commands().iter().map(String::as_str)).map(normal).collect();
+        let known: std::collections::HashSet<String> = p
+            .commands()
+            .iter()
+            .flat_map(|c| p.of(c))
+            .chain(p.commands().iter().map(String::as_str))
+            .map(normal)
+            .collect();
         let mut n = 0;
         for c in h.commands() {
             assert!(p.commands().contains(c), "{c} is not a command");
@@ -172,7 +176,8 @@ mod tests {
             commands_of(&s)
         };
         assert_eq!(commands_of(&scenes), again, "the same draws for the same seed");
-        let drawn: std::collections::BTreeSet<String> = scenes[0].1.episodes.iter().map(|e| e.commands[0].1.clone()).collect();
+        let drawn: std::collections::BTreeSet<String> =
+            scenes[0].1.episodes.iter().map(|e| e.commands[0].1.clone()).collect();
         assert_eq!(drawn.len(), 3, "{drawn:?}");
         for e in &scenes[0].1.episodes {
             assert_eq!(e.commands[0].1, e.commands[2].1, "one wording per command and episode");
@@ -181,7 +186,7 @@ mod tests {
         let enc = crate::interaction::text::MiniLm::new().unwrap();
         let p = Paraphrases::load(None).unwrap();
         let g = Grounding::new(&enc, &p).unwrap();
-        let t = ground(&mut scenes, Some(&meant), &enc, &g, &p, &GroundingConfig::default()).unwrap();
+        let t = ground(&mut scenes, &meant, &enc, &g, &p, &GroundingConfig::default()).unwrap();
         assert_eq!(t.inputs, 60);
         assert_eq!(t.understood_as["go they're"], "go there");
         assert_eq!(t.understood_as["blue cheese"], "", "nonsense is not understood");

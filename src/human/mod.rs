@@ -102,7 +102,15 @@ impl Style {
                 speech_delay_s: 0.8,
                 speech_s: 1.3,
                 noise_m: 0.02,
-                phrases: ["stop", "head over there", "come to me", "walk with me", "go round the box", "hop over", "weave through"],
+                phrases: [
+                    "stop",
+                    "head over there",
+                    "come to me",
+                    "walk with me",
+                    "go round the box",
+                    "hop over",
+                    "weave through",
+                ],
             },
             other => {
                 let h = other

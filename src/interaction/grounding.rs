@@ -49,14 +49,22 @@ impl Grounding {
     }
 
     /// The command `text` means, if any.
-    pub fn understand(&self, enc: &dyn TextEncoder, text: &str, rules: &GroundingConfig) -> Result<Understood, TextError> {
+    pub fn understand(
+        &self,
+        enc: &dyn TextEncoder,
+        text: &str,
+        rules: &GroundingConfig,
+    ) -> Result<Understood, TextError> {
         Ok(self.understand_embedded(text, &enc.embed_batch(&[text])?.remove(0), rules))
     }
 
     /// The same with the utterance's embedding given (by the encoder this was built with).
     pub fn understand_embedded(&self, text: &str, embedding: &[f32], rules: &GroundingConfig) -> Understood {
         let best = |score: &dyn Fn(&(usize, Vec<f32>, String)) -> f32| {
-            self.anchors.iter().map(|a| (a.0, score(a))).fold((0, f32::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b })
+            self.anchors
+                .iter()
+                .map(|a| (a.0, score(a)))
+                .fold((0, f32::NEG_INFINITY), |b, x| if x.1 > b.1 { x } else { b })
         };
         let v = unit(embedding.to_vec());
         let cos = |a: &[f32]| a.iter().zip(&v).map(|(x, y)| x * y).sum::<f32>();
@@ -105,7 +113,8 @@ pub fn grounded_share(
             if u.command.as_deref() == Some(c.as_str()) {
                 right += 1;
             } else {
-                let m = Miss { said: text.to_string(), meant: c.clone(), understood: u.command, similarity: u.similarity };
+                let m =
+                    Miss { said: text.to_string(), meant: c.clone(), understood: u.command, similarity: u.similarity };
                 misses.push(m);
             }
         }

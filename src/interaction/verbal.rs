@@ -36,9 +36,9 @@ impl std::str::FromStr for VerbalSpec {
             "mic" => Ok(Self::Mic(None)),
             _ if s.starts_with("mic:") && s.len() > 4 => Ok(Self::Mic(Some(s["mic:".len()..].to_string()))),
             _ => {
-                let addr = s
-                    .strip_prefix("udp://")
-                    .ok_or_else(|| format!("`{s}`: expected stdin, none, udp://ADDR:PORT, wav:FILE, mic or mic:DEVICE"))?;
+                let addr = s.strip_prefix("udp://").ok_or_else(|| {
+                    format!("`{s}`: expected stdin, none, udp://ADDR:PORT, wav:FILE, mic or mic:DEVICE")
+                })?;
                 let a = addr
                     .to_socket_addrs()
                     .map_err(|e| format!("`{s}`: {e}"))?
@@ -198,6 +198,26 @@ impl SpeechOut {
         (self.t0 + Duration::from_secs_f64(s.max(0.0))).min(Instant::now())
     }
 
+    /// Samples through the recogniser, and what it heard sent on; false when reading should stop (the
+    /// recogniser failed, reported, or the receiver is gone).
+    fn push(&mut self, r: &mut Recogniser, samples: &[f32]) -> bool {
+        match r.push(samples) {
+            Ok(heard) => self.send(heard, r),
+            Err(e) => {
+                eprintln!("\nspeech: {e:#}");
+                false
+            }
+        }
+    }
+
+    /// The end of the stream: an open segment transcribed and sent, then the end of verbal input.
+    fn finish(mut self, r: &mut Recogniser) {
+        if let Ok(h) = r.finish() {
+            self.send(h, r);
+        }
+        let _ = self.tx.send(VerbalEvent::Ended);
+    }
+
     /// False once the receiver is gone.
     fn send(&mut self, heard: Vec<speech::Utterance>, r: &Recogniser) -> bool {
         for _ in self.rejected..r.counts.rejected {
@@ -236,21 +256,11 @@ fn speech_loop(samples: &[f32], mut r: Recogniser, gate: Gate, tx: Sender<Verbal
         }
         let due = out.t0 + Duration::from_secs_f64(((k + 1) * speech::vad::CHUNK) as f64 / f64::from(audio::RATE));
         std::thread::sleep(due.saturating_duration_since(Instant::now()));
-        let heard = match r.push(chunk) {
-            Ok(h) => h,
-            Err(e) => {
-                eprintln!("\nspeech: {e:#}");
-                break;
-            }
-        };
-        if !out.send(heard, &r) {
-            return;
+        if !out.push(&mut r, chunk) {
+            break;
         }
     }
-    if let Ok(h) = r.finish() {
-        out.send(h, &r);
-    }
-    let _ = out.tx.send(VerbalEvent::Ended);
+    out.finish(&mut r);
 }
 
 /// A microphone through the recogniser until `stop` or the device fails (reported, then the verbal input
@@ -292,24 +302,17 @@ fn mic_loop(
         // Dropped audio reported at most every 5 s.
         let now_dropped = cap.dropped.load(Ordering::Relaxed);
         if now_dropped > dropped && last_report.is_none_or(|t: Instant| t.elapsed() > Duration::from_secs(5)) {
-            eprintln!("\nmicrophone {}: {now_dropped} audio blocks dropped so far (the recogniser fell behind)", cap.name);
+            eprintln!(
+                "\nmicrophone {}: {now_dropped} audio blocks dropped so far (the recogniser fell behind)",
+                cap.name
+            );
             (dropped, last_report) = (now_dropped, Some(Instant::now()));
         }
-        let heard = match r.push(&resampler.push(&block)) {
-            Ok(h) => h,
-            Err(e) => {
-                eprintln!("\nspeech: {e:#}");
-                break;
-            }
-        };
-        if !out.send(heard, &r) {
-            return;
+        if !out.push(&mut r, &resampler.push(&block)) {
+            break;
         }
     }
-    if let Ok(h) = r.finish() {
-        out.send(h, &r);
-    }
-    let _ = out.tx.send(VerbalEvent::Ended);
+    out.finish(&mut r);
 }
 
 fn udp_loop(socket: UdpSocket, allow: &[IpAddr], mut gate: Gate, tx: Sender<VerbalEvent>, stop: &AtomicBool) {

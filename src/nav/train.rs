@@ -47,14 +47,14 @@ pub struct Checkpoint<'a> {
 
 /// Where a run starts: a fresh policy, or (fine-tuning, the new-user adaptation of paper V-D) a trained one
 /// whose rounds it continues on the episodes given.
-#[derive(Debug, Clone, Copy, Default)]
-pub enum Start<'a> {
+#[derive(Default)]
+pub enum Start {
     #[default]
     Fresh,
-    /// The base policy's weights and input standardisation; a fresh optimiser; the aggregated data starts
-    /// from these episodes' demonstrations (the base's is not kept); DAgger's rounds, and so its mixture
-    /// beta^k, continue from the base's count for `dagger_iterations` more.
-    FineTune(&'a Path),
+    /// The base policy (loaded with this run's layout): its weights and input standardisation; a fresh
+    /// optimiser; the aggregated data starts from these episodes' demonstrations (the base's is not kept);
+    /// DAgger's rounds, and so its mixture beta^k, continue from the base's count for `dagger_iterations` more.
+    FineTune(Box<NavPolicy>),
 }
 
 fn adam_path(p: &Path) -> std::path::PathBuf {
@@ -140,7 +140,10 @@ pub fn train(
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     if method == Method::Gail {
-        anyhow::ensure!(matches!(start, Start::Fresh), "--init: GAIL does not fine-tune (it has no rounds to continue)");
+        anyhow::ensure!(
+            matches!(start, Start::Fresh),
+            "--init: GAIL does not fine-tune (it has no rounds to continue)"
+        );
         anyhow::ensure!(
             !checkpoint.is_some_and(|c| c.resume),
             "--resume: GAIL runs are not checkpointed (its rounds are minutes; rerun it)"
@@ -159,7 +162,7 @@ pub fn train(
     let (mut policy, mut adam, mut data, mut rounds) = match (checkpoint, start) {
         (Some(c), _) if c.resume => load_checkpoint(&c, rs, method)?,
         (_, Start::FineTune(base)) => {
-            let mut policy = NavPolicy::load(base, rs.layout).context("--init")?;
+            let mut policy = *base;
             let base_rounds = rounds_done(&policy);
             policy.meta.method = method.name().to_string();
             let mut r0 = Round::untrained(loss(&policy, &val)?, on_policy_val(&policy)?);

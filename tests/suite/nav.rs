@@ -173,7 +173,8 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert!(g["inputs"].as_u64().unwrap() > 0 && g["right"] == g["inputs"], "{g}");
     // Reworded with wordings training never sees: each grounded, right, wrong or not understood; without
     // grounding the policy hears the words themselves.
-    let reworded = ["--wordings", "data/wordings-heldout.toml", "--set", "nav.eval_scales=[1.0]", "--scenario", "go-there"];
+    let reworded =
+        ["--wordings", "data/wordings-heldout.toml", "--set", "nav.eval_scales=[1.0]", "--scenario", "go-there"];
     let o = lure(&[&args[..], &reworded[..]].concat());
     ok(&o);
     let w: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -193,7 +194,9 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert!(err.contains("'swim'") && err.contains("--scenario") && err.contains("jump-over"), "{err}");
 
     // The modality ablation: one modality alone, named in the report; not into a Fig. 6 report.
-    let o = lure(&[&args[..], &["--set", "nav.eval_scales=[1.0]", "--scenario", "go-there", "--modalities", "verbal"]].concat());
+    let o = lure(
+        &[&args[..], &["--set", "nav.eval_scales=[1.0]", "--scenario", "go-there", "--modalities", "verbal"]].concat(),
+    );
     ok(&o);
     let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(m["reports"][0]["modalities"], "verbal");
@@ -210,7 +213,8 @@ fn training_lowers_the_validation_loss_and_evaluation_reports() {
     assert!(err.contains("round 4/4"), "{err}");
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(format!("{}.json", ft.display())).unwrap()).unwrap();
-    let rounds: Vec<u64> = meta["record"]["rounds"].as_array().unwrap().iter().map(|r| r["round"].as_u64().unwrap()).collect();
+    let rounds: Vec<u64> =
+        meta["record"]["rounds"].as_array().unwrap().iter().map(|r| r["round"].as_u64().unwrap()).collect();
     assert_eq!(rounds, [3, 4]);
     assert!(meta["record"]["init"].as_str().unwrap().ends_with("lure.safetensors"));
     // Its round 3 is the base itself, on the same validation episodes.
@@ -315,9 +319,27 @@ fn report_paper_makes_table_one_and_reuses_its_results() {
     ok(&lure(&args));
     let out = dir.path().join("paper");
     let report = [
-        "report", "paper", "--data", &data, "--out", out.to_str().unwrap(), "--base", base.to_str().unwrap(),
-        "--novel-subject", "1", "--no-ablation", "--robots", "1", "--set", "nav.eval_scales=[1.0]",
-        "--set", "nav.dagger_iterations=1", "--set", "nav.epochs=20", "--set", "nav.robots_per_episode=2",
+        "report",
+        "paper",
+        "--data",
+        &data,
+        "--out",
+        out.to_str().unwrap(),
+        "--base",
+        base.to_str().unwrap(),
+        "--novel-subject",
+        "1",
+        "--no-ablation",
+        "--robots",
+        "1",
+        "--set",
+        "nav.eval_scales=[1.0]",
+        "--set",
+        "nav.dagger_iterations=1",
+        "--set",
+        "nav.epochs=20",
+        "--set",
+        "nav.robots_per_episode=2",
     ];
     let err = ok(&lure(&report));
     assert!(err.contains("running lure train nav --method lure") && !err.contains("reusing"), "{err}");

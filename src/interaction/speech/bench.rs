@@ -6,8 +6,8 @@
 //! silence and of noise alone.
 
 use super::{Recogniser, audio};
-use crate::interaction::encoder::TextEncoder;
 use crate::config::GroundingConfig;
+use crate::interaction::encoder::TextEncoder;
 use crate::interaction::grounding::Grounding;
 use crate::interaction::paraphrase::Paraphrases;
 use anyhow::Context;
