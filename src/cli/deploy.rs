@@ -90,6 +90,10 @@ pub struct Args {
     /// The run's log.
     #[arg(long, value_name = "RUN.mcap")]
     pub out: PathBuf,
+    /// Send the runtime's state, one JSON datagram per navigation period, to udp://HOST:PORT (for a
+    /// dashboard or an experiment's script; `lure eval course` watches the robot through it).
+    #[arg(long, value_name = "udp://HOST:PORT")]
+    pub telemetry: Option<String>,
     /// Stop after this many seconds (else at Ctrl-C).
     #[arg(long, value_parser = crate::config::parse_seconds)]
     pub duration: Option<f64>,
@@ -157,6 +161,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
             String::new()
         }
     );
+    let mut telemetry = a.telemetry.as_deref().map(crate::deploy::telemetry::Telemetry::open).transpose()?;
     let mut deployment = Deployment {
         setup: &setup,
         cfg: &cfg,
@@ -166,6 +171,7 @@ pub fn run(a: Args) -> anyhow::Result<ExitCode> {
         encoder: &mut encoder,
         tracker: tracker.as_mut(),
         robot: robot.as_mut(),
+        telemetry: telemetry.as_mut(),
     };
     let mut inputs = Inputs { mocap: &mut mocap, verbal: &verbal.rx };
     let result = run_loop(&mut deployment, &mut inputs, &mut writer, &stop, a.duration);

@@ -17,6 +17,9 @@ pub enum Eval {
     Tracker(TrackerArgs),
     /// The navigation protocol (paper V-C): success and navigation error per scenario.
     Nav(super::eval_nav::NavEvalArgs),
+    /// The multi-obstacle course (paper V-F): laps in a row through `lure deploy --robot sim`, a synthetic
+    /// person commanding in real time over NatNet and UDP.
+    Course(super::eval_course::CourseArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -47,6 +50,7 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     let a = match e {
         Eval::Tracker(a) => a,
         Eval::Nav(a) => return super::eval_nav::run(a),
+        Eval::Course(a) => return super::eval_course::run(a),
     };
     anyhow::ensure!(a.robots > 0, "--robots must be at least 1");
     let sets = a.setup.overrides(&["robot", "sim", "scene", "tracker"])?;

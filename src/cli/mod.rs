@@ -21,6 +21,7 @@ mod config;
 mod demo;
 mod deploy;
 mod eval;
+mod eval_course;
 mod eval_nav;
 mod inspect;
 mod nav_common;

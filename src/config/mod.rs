@@ -8,6 +8,7 @@
 //! When no file is given, `configs/<name>.toml` in the current directory is used if present, otherwise the
 //! copy embedded in the binary, so `lure` runs from anywhere with no set-up.
 
+mod course;
 mod deploy;
 mod mocap;
 mod nav;
@@ -19,6 +20,7 @@ mod speech;
 mod synthetic;
 mod tracker;
 
+pub use course::CourseConfig;
 pub use deploy::{
     DeployConfig, EstimatorConfig, Go2Config, GroundingConfig, LimitsConfig, SimSensorsConfig, WatchdogConfig,
 };
@@ -290,6 +292,7 @@ pub const KNOWN: &[(&str, &str)] = &[
     (SyntheticConfig::NAME, SyntheticConfig::DEFAULT_PATH),
     (DeployConfig::NAME, DeployConfig::DEFAULT_PATH),
     (SpeechConfig::NAME, SpeechConfig::DEFAULT_PATH),
+    (CourseConfig::NAME, CourseConfig::DEFAULT_PATH),
 ];
 
 /// Loads config `name` and renders it resolved, for `lure config show`.
@@ -309,6 +312,7 @@ pub fn show(name: &str, path: Option<&Path>, sets: &[String]) -> Result<(String,
         SyntheticConfig::NAME => render::<SyntheticConfig>(path, sets),
         DeployConfig::NAME => render::<DeployConfig>(path, sets),
         SpeechConfig::NAME => render::<SpeechConfig>(path, sets),
+        CourseConfig::NAME => render::<CourseConfig>(path, sets),
         _ => Err(ConfigError::UnknownName {
             name: name.to_string(),
             known: KNOWN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),

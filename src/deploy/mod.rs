@@ -12,6 +12,7 @@ pub mod robot;
 pub mod runtime;
 pub mod safety;
 pub mod sim_sensors;
+pub mod telemetry;
 pub mod trial;
 
 pub use estimator::{Estimate, Estimator, LegKinematics, Proprioception};

@@ -42,6 +42,10 @@ pub trait Robot {
     fn true_pose(&self) -> Option<Pose> {
         None
     }
+    /// Whether a foot is on an obstacle, where that is known (the simulator), for the log.
+    fn touches_obstacle(&self) -> Option<bool> {
+        None
+    }
     /// What the robot's link counts, for the status line.
     fn status(&self) -> Option<String> {
         None
@@ -110,6 +114,10 @@ impl Robot for SimRobotIo {
 
     fn true_pose(&self) -> Option<Pose> {
         Some(self.world.state(0).world_from_base)
+    }
+
+    fn touches_obstacle(&self) -> Option<bool> {
+        Some(self.world.touches_obstacle(0))
     }
 }
 

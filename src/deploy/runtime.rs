@@ -42,6 +42,8 @@ pub struct Deployment<'a> {
     pub encoder: &'a mut CachedEncoder,
     pub tracker: &'a mut dyn VelocityTracker,
     pub robot: &'a mut dyn Robot,
+    /// `--telemetry`: the state, once per navigation period.
+    pub telemetry: Option<&'a mut super::telemetry::Telemetry>,
 }
 
 /// The live inputs.
@@ -202,7 +204,8 @@ pub fn run(
             }
         }
         // Navigation, every `nav_every` control periods.
-        if summary.control_ticks % nav_every == 0 {
+        let nav_period = summary.control_ticks % nav_every == 0;
+        if nav_period {
             summary.nav_ticks += 1;
             goal = match &command_in_force {
                 None => None,
@@ -347,6 +350,19 @@ pub fn run(
             status.worst_compute_s = 0.0;
             status.next_at += Duration::from_secs(1);
         }
+        if nav_period && let Some(tel) = d.telemetry.as_deref_mut() {
+            tel.send(&super::telemetry::TelemetryMsg {
+                t_s,
+                mode: safety.mode.name().into(),
+                command: command_in_force.as_ref().map(|(c, _)| c.clone()),
+                goal_m: goal.map(|g| g.to_array()),
+                position_m: pose.translation.to_array(),
+                yaw_rad: crate::geom::yaw(pose.rotation),
+                velocity_mps: e.linvel_world.to_array(),
+                true_position_m: d.robot.true_pose().map(|p| p.translation.to_array()),
+                touching_obstacle: d.robot.touches_obstacle(),
+            });
+        }
         writer.deploy_tick(
             t_ns,
             &DeployTickMsg {
@@ -362,6 +378,7 @@ pub fn run(
                 estimate_position_m: pose.translation.to_array(),
                 estimate_velocity_mps: e.linvel_world.to_array(),
                 true_position_m: d.robot.true_pose().map(|p| p.translation.to_array()),
+                touching_obstacle: d.robot.touches_obstacle(),
                 late_s: late.as_secs_f32(),
                 compute_s: tick_start.elapsed().as_secs_f32(),
                 person_age_s: person_age.min(1e6) as f32,

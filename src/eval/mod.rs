@@ -1,6 +1,7 @@
 //! Evaluation of navigation: the paper's protocol (V-C) with the scenarios' success criteria
 //! ([`crate::scenario::success`]), reports and plots.
 
+pub mod course;
 pub mod nav;
 pub mod paper;
 pub mod report;

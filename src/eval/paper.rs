@@ -263,6 +263,51 @@ pub fn table_two_svg(both: &Value, verbal: &Value, gesture: &Value, split_name: 
     )
 }
 
+/// Fig. 6 as the paper's text states it (V-C): LURE's average success, and each method against another,
+/// success and navigation error (positive: higher).
+pub const FIG_6_TEXT: &str = "LURE 0.9715 average success; LURE 13.7 % above DAgger on success and 15.2 % under it on \
+navigation error; DAgger 18.6 % above BC on success and 24.6 % under it on error; GAIL 29.3 % under BC on success";
+
+/// Fig. 6, ours: per scenario and method, success and navigation error on one split, the paper's
+/// statements below.
+pub fn fig_six(methods: &[(&str, &Value)], split_name: &str) -> String {
+    let mut md = String::from("| scenario |");
+    for (m, _) in methods {
+        let _ = write!(md, " {m}: success | error m |");
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|---|".repeat(methods.len()));
+    md.push('\n');
+    let reports: Vec<Option<&Value>> = methods.iter().map(|(_, e)| split(e, split_name)).collect();
+    for sc in SCENARIOS {
+        let _ = write!(md, "| {sc} |");
+        for r in &reports {
+            let c = r.and_then(|r| cell(r, sc));
+            let _ = write!(md, " {} | {} |", num(c.map(|x| x.0)), num(c.map(|x| x.1)));
+        }
+        md.push('\n');
+    }
+    md.push_str("| **average** |");
+    for r in &reports {
+        let c = r.and_then(|r| average(r));
+        let _ = write!(md, " **{}** | **{}** |", num(c.map(|x| x.0)), num(c.map(|x| x.1)));
+    }
+    md.push('\n');
+    md
+}
+
+/// Fig. 6 as bars: per scenario, each method's success.
+pub fn fig_six_svg(methods: &[(&str, &Value)], split_name: &str) -> String {
+    let reports: Vec<Option<&Value>> = methods.iter().map(|(_, e)| split(e, split_name)).collect();
+    let mut groups: Vec<(String, Vec<Option<f64>>)> = SCENARIOS
+        .iter()
+        .map(|sc| (sc.to_string(), reports.iter().map(|r| r.and_then(|r| cell(r, sc)).map(|x| x.0)).collect()))
+        .collect();
+    groups.push(("average".into(), reports.iter().map(|r| r.and_then(|r| average(r)).map(|x| x.0)).collect()));
+    let names: Vec<&str> = methods.iter().map(|(m, _)| *m).collect();
+    bars_svg(&format!("Fig. 6: success by method ({split_name} sessions)"), &names, &groups)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -312,5 +357,10 @@ mod tests {
         );
         let svg = table_two_svg(&a, &b, &eval(0.2), "training");
         assert!(svg.contains("zigzag, ours, gesture: 0.200") && svg.contains("zigzag, paper, verbal: 0.000"), "{svg}");
+        let (l, d) = (eval(0.95), eval(0.9));
+        let f = fig_six(&[("lure", &l), ("dagger", &d)], "training");
+        assert!(f.contains("| zigzag | 0.95 | 0.05 | 0.90 | 0.10 |") && f.contains("**0.95** | **0.05**"), "{f}");
+        let svg = fig_six_svg(&[("lure", &l), ("dagger", &d)], "training");
+        assert!(svg.contains("average, dagger: 0.900"), "{svg}");
     }
 }

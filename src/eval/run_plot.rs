@@ -7,7 +7,7 @@ use crate::geom::Vec3;
 use std::fmt::Write as _;
 
 /// Pixels per metre.
-const PX_PER_M: f32 = 60.0;
+pub(crate) const PX_PER_M: f32 = 60.0;
 /// Space around the drawn extent, m.
 const MARGIN_M: f32 = 0.6;
 /// Room for the title, px.
@@ -24,7 +24,7 @@ pub struct RunPicture<'a> {
 }
 
 /// Ground-plane points an obstacle covers (its footprint's corners, or its circle's extreme points).
-fn footprint(o: &ObstacleConfig) -> Vec<[f32; 2]> {
+pub(crate) fn footprint(o: &ObstacleConfig) -> Vec<[f32; 2]> {
     match o {
         ObstacleConfig::Box { position_m: c, size_m: s, yaw_rad } => {
             let (sn, cs) = yaw_rad.sin_cos();
@@ -76,38 +76,7 @@ pub fn svg(p: &RunPicture) -> String {
         if p.success { "success" } else { "failure" },
         escape(p.verdict)
     );
-    for (o, distractor) in p.obstacles {
-        let dash = if *distractor { r#" stroke-dasharray="4 3""# } else { "" };
-        match o {
-            ObstacleConfig::Box { .. } => {
-                let corners: String = footprint(o)
-                    .iter()
-                    .map(|c| {
-                        let (a, b) = px(c[0], c[1]);
-                        format!("{a:.1},{b:.1} ")
-                    })
-                    .collect();
-                let _ = write!(s, r##"<polygon points="{corners}" fill="#bdbdbd" stroke="#424242"{dash}/>"##);
-            }
-            ObstacleConfig::Tire { position_m: c, outer_radius_m: r, width_m, .. } => {
-                let (a, b) = px(c[0], c[1]);
-                let inner = (r - width_m).max(0.0) * PX_PER_M;
-                let _ = write!(
-                    s,
-                    r##"<circle cx="{a:.1}" cy="{b:.1}" r="{:.1}" fill="#616161" stroke="#212121"{dash}/><circle cx="{a:.1}" cy="{b:.1}" r="{inner:.1}" fill="white"/>"##,
-                    r * PX_PER_M
-                );
-            }
-            ObstacleConfig::Cylinder { position_m: c, radius_m: r, .. } => {
-                let (a, b) = px(c[0], c[1]);
-                let _ = write!(
-                    s,
-                    r##"<circle cx="{a:.1}" cy="{b:.1}" r="{:.1}" fill="#bdbdbd" stroke="#424242"{dash}/>"##,
-                    r * PX_PER_M
-                );
-            }
-        }
-    }
+    s.push_str(&obstacles_svg(p.obstacles, &px));
     let line = |pts: &[Vec3], stroke: &str, width: f32| {
         let d: String = pts
             .iter()
@@ -147,8 +116,46 @@ pub fn svg(p: &RunPicture) -> String {
     s
 }
 
+/// The obstacles drawn from above (distractors dashed), `px` mapping the ground to the picture.
+pub(crate) fn obstacles_svg(obstacles: &[(ObstacleConfig, bool)], px: &dyn Fn(f32, f32) -> (f32, f32)) -> String {
+    let mut s = String::new();
+    for (o, distractor) in obstacles {
+        let dash = if *distractor { r#" stroke-dasharray="4 3""# } else { "" };
+        match o {
+            ObstacleConfig::Box { .. } => {
+                let corners: String = footprint(o)
+                    .iter()
+                    .map(|c| {
+                        let (a, b) = px(c[0], c[1]);
+                        format!("{a:.1},{b:.1} ")
+                    })
+                    .collect();
+                let _ = write!(s, r##"<polygon points="{corners}" fill="#bdbdbd" stroke="#424242"{dash}/>"##);
+            }
+            ObstacleConfig::Tire { position_m: c, outer_radius_m: r, width_m, .. } => {
+                let (a, b) = px(c[0], c[1]);
+                let inner = (r - width_m).max(0.0) * PX_PER_M;
+                let _ = write!(
+                    s,
+                    r##"<circle cx="{a:.1}" cy="{b:.1}" r="{:.1}" fill="#616161" stroke="#212121"{dash}/><circle cx="{a:.1}" cy="{b:.1}" r="{inner:.1}" fill="white"/>"##,
+                    r * PX_PER_M
+                );
+            }
+            ObstacleConfig::Cylinder { position_m: c, radius_m: r, .. } => {
+                let (a, b) = px(c[0], c[1]);
+                let _ = write!(
+                    s,
+                    r##"<circle cx="{a:.1}" cy="{b:.1}" r="{:.1}" fill="#bdbdbd" stroke="#424242"{dash}/>"##,
+                    r * PX_PER_M
+                );
+            }
+        }
+    }
+    s
+}
+
 /// Text safe inside an SVG element.
-fn escape(t: &str) -> String {
+pub(crate) fn escape(t: &str) -> String {
     t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 

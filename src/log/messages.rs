@@ -186,6 +186,9 @@ pub struct DeployTickMsg {
     pub estimate_velocity_mps: [f32; 3],
     /// The true base position, where the robot is simulated.
     pub true_position_m: Option<[f32; 3]>,
+    /// Whether a foot is on an obstacle, where the robot is simulated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub touching_obstacle: Option<bool>,
     /// How late the tick started after its deadline, and its compute time, s.
     pub late_s: f32,
     pub compute_s: f32,

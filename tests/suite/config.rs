@@ -78,10 +78,11 @@ fn defaults_equal_the_shipped_files() {
     default_is_the_file::<SyntheticConfig>(none);
     default_is_the_file::<lure::config::DeployConfig>(none);
     default_is_the_file::<lure::config::SpeechConfig>(none);
+    default_is_the_file::<lure::config::CourseConfig>(none);
     // The flat scene is the scene default.
     default_is_the_file::<SceneConfig>(none);
     // Every config is listed above.
-    assert_eq!(config::KNOWN.len(), 10);
+    assert_eq!(config::KNOWN.len(), 11);
 }
 
 #[test]

@@ -1,6 +1,7 @@
 mod cli;
 mod collect;
 mod config;
+mod course;
 mod deploy;
 mod go2;
 mod log;
