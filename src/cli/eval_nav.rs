@@ -3,7 +3,8 @@
 //! chart comparing every method evaluated into that directory.
 
 use super::nav_common::NavInputArgs;
-use crate::eval::nav::{NavReport, VerbalInput, averages, evaluate, selected};
+use crate::eval::nav::{JobSpec, NavReport, ReportMeta, Shard, VerbalInput, aggregate, jobs, run_jobs, selected};
+use crate::eval::shard::{Partial, PartialFile, PartialSplit, jobs_digest};
 use crate::eval::wordings;
 use crate::interaction::grounding::Grounding;
 use crate::interaction::paraphrase::Paraphrases;
@@ -53,6 +54,18 @@ pub struct NavEvalArgs {
     /// verdict) under `DIR/<method>/<split>/<scenario>/`.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Evaluate only the I-th of N shares of the runs (every N-th episode-and-scale job from the I-th, each
+    /// seeded by its episode and scale) and write a partial report (`--partial`); `lure report merge`
+    /// combines the N parts into this evaluation's report.
+    #[arg(long, value_name = "I/N", conflicts_with_all = ["report", "json"])]
+    pub shard: Option<Shard>,
+    /// The shard from the environment: a Slurm array task (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT)
+    /// or a Kubernetes indexed Job (JOB_COMPLETION_INDEX of LURE_SHARDS).
+    #[arg(long, conflicts_with_all = ["shard", "report", "json"])]
+    pub shard_from_env: bool,
+    /// Where a shard's partial report goes (JSON; `-`: one line on stdout).
+    #[arg(long, value_name = "FILE|-", default_value = "-")]
+    pub partial: String,
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
@@ -80,7 +93,13 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
     let method = policy.as_ref().map_or("expert".to_string(), |p| p.meta.method.clone());
     let rs = ctx.rollout_setup();
     let robots = a.robots.unwrap_or(cfg.eval_robots);
+    let shard = match (a.shard, a.shard_from_env) {
+        (Some(s), _) => Some(s),
+        (None, true) => Some(crate::eval::shard::from_env(|k| std::env::var(k).ok())?),
+        (None, false) => None,
+    };
     let mut reports = Vec::new();
+    let mut parts = Vec::new();
     for (split_name, eps) in [("training", &train_eps), ("held-out", &held)] {
         if eps.is_empty() {
             continue;
@@ -88,26 +107,46 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         let t0 = Instant::now();
         let plots = a.plots.as_ref().map(|d| d.join(&method).join(split_name));
         let scales = &cfg.eval_scales;
-        let scenarios =
-            evaluate(&rs, policy.as_ref(), eps, &a.scenario, scales, robots, cfg.seed, a.modalities, plots.as_deref())?;
-        let (paper, with_stop) = averages(&scenarios);
-        reports.push(NavReport {
+        let all = jobs(eps, &a.scenario, scales);
+        let spec = JobSpec {
+            policy: policy.as_ref(),
+            robots,
+            seed: cfg.seed,
+            modalities: a.modalities,
+            plots: plots.as_deref(),
+        };
+        let results = run_jobs(&rs, &spec, eps, &all, shard.unwrap_or(Shard::WHOLE))?;
+        let meta = ReportMeta {
             policy: policy_file.display().to_string(),
             method: method.clone(),
             split: split_name.into(),
             episodes: eps.iter().filter(|(_, e, _)| selected(&a.scenario, e.scenario)).count(),
             robots,
             scales: cfg.eval_scales.clone(),
-            scenarios,
-            success_rate: paper.success_rate,
-            navigation_error_m: paper.navigation_error_m,
-            navigation_mse_m2: paper.navigation_mse_m2,
-            average_scenarios: paper.scenarios,
-            with_stop,
-            wall_s: t0.elapsed().as_secs_f64(),
             verbal: verbal.clone(),
             modalities: a.modalities,
-        });
+        };
+        let wall_s = t0.elapsed().as_secs_f64();
+        if shard.is_some() {
+            let ids: Vec<(String, f32)> = all.iter().map(|(k, s)| (eps[*k].2.clone(), *s)).collect();
+            parts.push(PartialSplit { meta, jobs: all.len(), jobs_digest: jobs_digest(&ids), results, wall_s });
+        } else {
+            reports.push(NavReport::new(meta, aggregate(&results), wall_s));
+        }
+    }
+    if let Some(shard) = shard {
+        let jobs: usize = parts.iter().map(|p| p.results.len()).sum();
+        let total: usize = parts.iter().map(|p| p.jobs).sum();
+        let wall: f64 = parts.iter().map(|p| p.wall_s).sum();
+        let file = PartialFile { partial: Partial { shard, seed: cfg.seed, splits: parts } };
+        if a.partial == "-" {
+            outln!("{}", serde_json::to_string(&file)?);
+        } else {
+            std::fs::write(&a.partial, serde_json::to_string_pretty(&file)? + "\n")
+                .with_context(|| format!("writing {}", a.partial))?;
+        }
+        eprintln!("shard {shard}: {jobs} of {total} jobs (episode x scale, {robots} robots each) in {wall:.0} s");
+        return Ok(ExitCode::SUCCESS);
     }
     for r in &reports {
         eprintln!(
@@ -167,7 +206,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             g.not_understood
         );
     }
-    let json = serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?;
+    let json = crate::eval::nav::reports_json(&reports)?;
     if a.json {
         outln!("{json}");
     }

@@ -18,6 +18,19 @@ use std::process::{Command, ExitCode};
 pub enum Report {
     /// Fig. 5, Fig. 6, Table I, Table II and the course of the paper, ours beside its figures, in DIR/README.md.
     Paper(PaperArgs),
+    /// Merges the partial reports of `lure eval nav --shard I/N` into the report the whole evaluation
+    /// writes (`lure eval nav --json`'s output; all but `wall_s`, the longest part's here).
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// The parts: every shard's partial report (a file `--partial` wrote, or a log ending in one).
+    #[arg(required = true, value_name = "PART")]
+    pub parts: Vec<PathBuf>,
+    /// Where the report goes [default: stdout].
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -62,7 +75,23 @@ pub struct PaperArgs {
 pub fn run(r: Report) -> anyhow::Result<ExitCode> {
     match r {
         Report::Paper(a) => paper_report(&a),
+        Report::Merge(a) => merge(&a),
     }
+}
+
+fn merge(a: &MergeArgs) -> anyhow::Result<ExitCode> {
+    let parts = a
+        .parts
+        .iter()
+        .map(|p| Ok((p.display().to_string(), crate::eval::shard::read(p)?)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let reports = crate::eval::shard::merge(&parts)?;
+    let json = crate::eval::nav::reports_json(&reports)?;
+    match &a.out {
+        Some(p) => std::fs::write(p, json + "\n").with_context(|| format!("writing {}", p.display()))?,
+        None => outln!("{json}"),
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Runs `lure ARGS` unless `out` exists (stdout to `out` when `stdout`), the log beside it; returns the

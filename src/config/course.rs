@@ -17,20 +17,23 @@ pub struct CourseConfig {
     pub tire_outer_radius_m: f32,
     pub tire_width_m: f32,
     pub tire_height_m: f32,
-    /// The box's centre on the x axis, m. Default 9.3.
-    pub box_along_m: f32,
+    /// The box's centre, m, and its facing (the direction it is jumped in), rad. Defaults [8.7, -1.5], -0.785:
+    /// 2.1 m ahead of where the zigzag ends, along the heading it ends in (the data set's zigzag path leaves
+    /// the last tire at 45 degrees; its jump-over starts square to the box, 1.8-2.4 m before it).
+    pub box_m: [f32; 2],
+    pub box_yaw_rad: f32,
     /// The box's size: along, across, height, m. Default [0.3, 1.0, 0.12].
     pub box_size_m: [f32; 3],
     /// Whose style the person has. Default "1".
     pub subject: String,
     /// The person's walking speed between stations, m/s. Default 1.2.
     pub walk_mps: f32,
-    /// Where the person stands for zigzag and for jump over, m. Defaults [8.15, -1.2], [11.8, 0.7].
+    /// Where the person stands for zigzag and for jump over, m. Defaults [8.15, -1.2], [10.95, -2.8] (past
+    /// the box, 2.5 m on and 0.7 m aside, as in the data set).
     pub zigzag_station_m: [f32; 2],
     pub jump_station_m: [f32; 2],
     /// The way back to the start: the points the person sends the robot to by "go there", one after the
-    /// other, before the start itself (around the tires, and round behind the start so that the robot faces
-    /// the course again), m. Default [[8.5, 2.2], [-1.8, 1.4]].
+    /// other, before the start itself (clear of the tires), m. Default [[5.5, -2.6]].
     pub return_via_m: Vec<[f32; 2]>,
     /// The robot has done a segment when this close to its end point, m. Default 0.5.
     pub arrived_m: f32,
@@ -50,13 +53,14 @@ impl Default for CourseConfig {
             tire_outer_radius_m: 0.3,
             tire_width_m: 0.12,
             tire_height_m: 0.2,
-            box_along_m: 9.3,
+            box_m: [8.7, -1.5],
+            box_yaw_rad: -0.785,
             box_size_m: [0.3, 1.0, 0.12],
             subject: "1".into(),
             walk_mps: 1.2,
             zigzag_station_m: [8.15, -1.2],
-            jump_station_m: [11.8, 0.7],
-            return_via_m: vec![[8.5, 2.2], [-1.8, 1.4]],
+            jump_station_m: [10.95, -2.8],
+            return_via_m: vec![[5.5, -2.6]],
             arrived_m: 0.5,
             stop_hold_s: 2.0,
             start_wait_s: 1.0,
@@ -85,10 +89,10 @@ impl ConfigFile for CourseConfig {
             ));
         }
         let last = self.tires_along_m[self.tires_along_m.len() - 1];
-        if !(self.box_along_m > last + self.tire_outer_radius_m + 0.5 * self.box_size_m[0]) {
+        if !(self.box_m[0] > last + self.tire_outer_radius_m + 0.5 * self.box_size_m[0]) || self.box_m[1].abs() > 1e3 {
             return Err((
-                "box_along_m".into(),
-                format!("the box must come after the last tire ({last} m), got {}", self.box_along_m),
+                "box_m".into(),
+                format!("the box must come after the last tire (x > {last} m), got {:?}", self.box_m),
             ));
         }
         for (k, v) in [
@@ -104,6 +108,7 @@ impl ConfigFile for CourseConfig {
         if self.tire_width_m >= self.tire_outer_radius_m {
             return Err(("tire_width_m".into(), "must be under tire_outer_radius_m".into()));
         }
+        in_range("box_yaw_rad", f64::from(self.box_yaw_rad), -7.0, 7.0, "rad")?;
         in_range("walk_mps", f64::from(self.walk_mps), 0.1, 5.0, "m/s")?;
         in_range("arrived_m", f64::from(self.arrived_m), 0.05, 5.0, "m")?;
         in_range("stop_hold_s", f64::from(self.stop_hold_s), 0.0, 60.0, "s")?;
@@ -132,8 +137,8 @@ mod tests {
         assert!(file.validate().is_ok());
         let bad = CourseConfig { tires_along_m: vec![2.0, 1.0], ..CourseConfig::default() };
         assert_eq!(bad.validate().unwrap_err().0, "tires_along_m");
-        let bad = CourseConfig { box_along_m: 6.0, ..CourseConfig::default() };
-        assert_eq!(bad.validate().unwrap_err().0, "box_along_m");
+        let bad = CourseConfig { box_m: [6.0, 0.0], ..CourseConfig::default() };
+        assert_eq!(bad.validate().unwrap_err().0, "box_m");
         let bad = CourseConfig { laps: 0, ..CourseConfig::default() };
         assert_eq!(bad.validate().unwrap_err().0, "laps");
     }

@@ -6,4 +6,5 @@ pub mod nav;
 pub mod paper;
 pub mod report;
 pub mod run_plot;
+pub mod shard;
 pub mod wordings;

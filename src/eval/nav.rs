@@ -48,13 +48,73 @@ pub struct Failure {
     pub kinds: Vec<FailureKind>,
 }
 
-/// One run's outcome.
-struct Run {
-    ok: bool,
-    detail: String,
-    kinds: Vec<FailureKind>,
-    error_m: f32,
-    error2_m2: f32,
+/// One robot's run: its verdict and navigation error (what a shard returns, `--shard`).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct Run {
+    pub ok: bool,
+    pub detail: String,
+    pub kinds: Vec<FailureKind>,
+    pub error_m: f32,
+    pub error2_m2: f32,
+}
+
+/// One job of an evaluation: an episode at a terrain scale, all its robots in one world. Jobs are numbered
+/// in the order [`jobs`] lists them; each is seeded by its episode and scale, not by its place in a shard.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct JobResult {
+    /// Its index in [`jobs`].
+    pub job: usize,
+    pub scenario: String,
+    /// The episode's index in the split, and its name.
+    pub episode: usize,
+    pub episode_name: String,
+    pub scale: f32,
+    pub runs: Vec<Run>,
+}
+
+/// A share of the jobs: the I-th of N (from 0), every N-th job from the I-th.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    pub fn takes(&self, job: usize) -> bool {
+        job % self.count == self.index
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// `I/N`, 0 <= I < N.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected I/N with 0 <= I < N (e.g. 0/4)");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) =
+            (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
+        if count == 0 || index >= count || count > 100_000 {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Every job of an evaluation of `episodes` (those of the scenarios in `only`, all if empty) at `scales`,
+/// in order: (episode index, scale).
+pub fn jobs(episodes: &[EpisodeRef], only: &[Scenario], scales: &[f32]) -> Vec<(usize, f32)> {
+    (0..episodes.len())
+        .filter(|&k| selected(only, episodes[k].1.scenario))
+        .flat_map(|k| scales.iter().map(move |s| (k, *s)))
+        .collect()
 }
 
 /// A whole evaluation.
@@ -83,7 +143,7 @@ pub struct NavReport {
 }
 
 /// The sessions' verbal commands as the policy heard them (`eval::wordings`).
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct VerbalInput {
     /// The file the commands were reworded from (`None`: as recorded).
     pub wordings: Option<String>,
@@ -91,6 +151,49 @@ pub struct VerbalInput {
     pub reworded: usize,
     /// What grounding made of them (`None`: the policy heard the text itself).
     pub grounding: Option<super::wordings::GroundingTally>,
+}
+
+/// Reports as `lure eval nav --json` prints them (and `lure report merge` writes them).
+pub fn reports_json(reports: &[NavReport]) -> anyhow::Result<String> {
+    Ok(serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?)
+}
+
+/// What a report says about how it was made (every field of [`NavReport`] but the results).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct ReportMeta {
+    pub policy: String,
+    pub method: String,
+    pub split: String,
+    pub episodes: usize,
+    pub robots: usize,
+    pub scales: Vec<f32>,
+    pub verbal: VerbalInput,
+    pub modalities: Modalities,
+}
+
+impl NavReport {
+    /// The report of `scenarios`' results, the averages computed.
+    pub fn new(meta: ReportMeta, scenarios: BTreeMap<String, ScenarioResult>, wall_s: f64) -> Self {
+        let (paper, with_stop) = averages(&scenarios);
+        let ReportMeta { policy, method, split, episodes, robots, scales, verbal, modalities } = meta;
+        NavReport {
+            policy,
+            method,
+            split,
+            episodes,
+            robots,
+            scales,
+            scenarios,
+            success_rate: paper.success_rate,
+            navigation_error_m: paper.navigation_error_m,
+            navigation_mse_m2: paper.navigation_mse_m2,
+            average_scenarios: paper.scenarios,
+            with_stop,
+            wall_s,
+            verbal,
+            modalities,
+        }
+    }
 }
 
 /// Whether an episode of `scenario` is evaluated when only the scenarios in `only` are asked for (all, if empty).
@@ -113,15 +216,32 @@ pub fn evaluate(
     modalities: Modalities,
     plots: Option<&Path>,
 ) -> anyhow::Result<BTreeMap<String, ScenarioResult>> {
-    let jobs: Vec<(usize, f32)> = (0..episodes.len())
-        .filter(|&k| selected(only, episodes[k].1.scenario))
-        .flat_map(|k| scales.iter().map(move |s| (k, *s)))
-        .collect();
-    // Per (episode, scale): its scenario, the episode's index, the scale, and each robot's run.
-    type Job = (String, usize, f32, Vec<Run>);
-    let results: Vec<anyhow::Result<Job>> = jobs
-        .par_iter()
-        .map(|&(k, scale)| {
+    let spec = JobSpec { policy, robots, seed, modalities, plots };
+    let results = run_jobs(rs, &spec, episodes, &jobs(episodes, only, scales), Shard::WHOLE)?;
+    Ok(aggregate(&results))
+}
+
+/// How each job is run.
+pub struct JobSpec<'a> {
+    pub policy: Option<&'a NavPolicy>,
+    pub robots: usize,
+    pub seed: u64,
+    pub modalities: Modalities,
+    pub plots: Option<&'a Path>,
+}
+
+/// Runs the jobs of `all` that `shard` takes, in parallel; their results in job order.
+pub fn run_jobs(
+    rs: &RolloutSetup,
+    spec: &JobSpec,
+    episodes: &[EpisodeRef],
+    all: &[(usize, f32)],
+    shard: Shard,
+) -> anyhow::Result<Vec<JobResult>> {
+    let mine: Vec<(usize, (usize, f32))> = all.iter().copied().enumerate().filter(|(j, _)| shard.takes(*j)).collect();
+    let (robots, seed, modalities, plots) = (spec.robots, spec.seed, spec.modalities, spec.plots);
+    mine.par_iter()
+        .map(|&(job, (k, scale))| -> anyhow::Result<JobResult> {
             let (scene, e, name) = &episodes[k];
             let ep = NavEpisode::new(scene, e, &TerrainScaling::Uniform(scale), name.clone());
             let opt = RolloutOptions {
@@ -134,7 +254,7 @@ pub fn evaluate(
                 seed: seed ^ (k as u64) << 8 ^ scale.to_bits() as u64,
                 modalities,
             };
-            let driver = match policy {
+            let driver = match spec.policy {
                 Some(p) => Driver::Policy(p),
                 None => Driver::Expert,
             };
@@ -144,7 +264,7 @@ pub fn evaluate(
             if let Some(dir) = &plot_dir {
                 std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
             }
-            let mut per_robot = Vec::with_capacity(robots);
+            let mut runs = Vec::with_capacity(robots);
             for (robot, (traj, touched)) in out.trajectories.iter().zip(&out.touched_obstacle).enumerate() {
                 let verdict = success(ep.scenario, &ep.obstacles, &reference, traj, *touched);
                 let n = traj.len().min(ep.reference.len() + EXTRA_STEPS).max(1);
@@ -169,7 +289,7 @@ pub fn evaluate(
                     std::fs::write(&path, run_plot::svg(&picture))
                         .with_context(|| format!("writing {}", path.display()))?;
                 }
-                per_robot.push(Run {
+                runs.push(Run {
                     ok: verdict.success,
                     detail: verdict.detail,
                     kinds: verdict.kinds,
@@ -177,9 +297,15 @@ pub fn evaluate(
                     error2_m2: (d2 / n as f64) as f32,
                 });
             }
-            Ok((ep.scenario.name().to_string(), k, scale, per_robot))
+            let (scenario, episode_name) = (ep.scenario.name().to_string(), name.clone());
+            Ok(JobResult { job, scenario, episode: k, episode_name, scale, runs })
         })
-        .collect();
+        .collect()
+}
+
+/// The per-scenario results of jobs, taken in job order (a merge of shards sums in the same order as one
+/// whole run, so its figures are the same to the bit).
+pub fn aggregate(results: &[JobResult]) -> BTreeMap<String, ScenarioResult> {
     #[derive(Default)]
     struct Sums {
         n: usize,
@@ -190,11 +316,12 @@ pub fn evaluate(
         kinds: BTreeMap<FailureKind, usize>,
         failures: Vec<Failure>,
     }
+    let mut ordered: Vec<&JobResult> = results.iter().collect();
+    ordered.sort_by_key(|r| r.job);
     let mut by: BTreeMap<String, Sums> = BTreeMap::new();
-    for r in results {
-        let (scenario, k, scale, runs) = r?;
-        let e = by.entry(scenario).or_default();
-        for (robot, run) in runs.into_iter().enumerate() {
+    for r in ordered {
+        let (scale, e) = (r.scale, by.entry(r.scenario.clone()).or_default());
+        for (robot, run) in r.runs.iter().enumerate() {
             e.n += 1;
             e.ok += usize::from(run.ok);
             e.d += f64::from(run.error_m);
@@ -206,13 +333,12 @@ pub fn evaluate(
                 for kind in &run.kinds {
                     *e.kinds.entry(*kind).or_default() += 1;
                 }
-                let (detail, kinds) = (run.detail, run.kinds);
-                e.failures.push(Failure { episode: episodes[k].2.clone(), scale, robot, detail, kinds });
+                let (detail, kinds) = (run.detail.clone(), run.kinds.clone());
+                e.failures.push(Failure { episode: r.episode_name.clone(), scale, robot, detail, kinds });
             }
         }
     }
-    Ok(by
-        .into_iter()
+    by.into_iter()
         .map(|(k, s)| {
             let n_f = s.n.max(1) as f64;
             (
@@ -232,7 +358,7 @@ pub fn evaluate(
                 },
             )
         })
-        .collect())
+        .collect()
 }
 
 /// The scenarios the paper averages over (V-C, Fig. 6: "six interactive navigation scenarios"): all but stop,

@@ -35,7 +35,7 @@ pub fn reword(scenes: &mut [(PathBuf, Scene)], wordings: &Paraphrases, seed: u64
 }
 
 /// What grounding made of the sessions' commands.
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GroundingTally {
     /// Verbal inputs grounded.
     pub inputs: usize,

@@ -84,6 +84,17 @@ impl serde::Serialize for FailureKind {
     }
 }
 
+impl<'de> serde::Deserialize<'de> for FailureKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let key = String::deserialize(d)?;
+        FailureKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.key() == key)
+            .ok_or_else(|| serde::de::Error::custom(format!("`{key}` is not a failure kind")))
+    }
+}
+
 /// `v` on the ground plane.
 fn xy(v: Vec3) -> Vec3 {
     Vec3::new(v.x, v.y, 0.0)

@@ -11,6 +11,7 @@ mod physics;
 mod robot;
 mod scene;
 mod sensing;
+mod shard;
 mod speech;
 mod structure;
 mod text;

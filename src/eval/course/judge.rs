@@ -90,7 +90,8 @@ pub fn judge(layout: &Layout, segments: &[Segment], track: &Track) -> Vec<LapRes
             }
             Scenario::JumpOver => {
                 let b = layout.the_box.position();
-                let reference = [Vec3::new(b[0] - 1.4, b[1], 0.0), Vec3::new(b[0] + 1.4, b[1], 0.0)];
+                let (b, f) = (Vec3::new(b[0], b[1], 0.0), layout.box_forward);
+                let reference = [b - f * 1.4, b + f * 1.4];
                 success(Scenario::JumpOver, &[(layout.the_box.clone(), false)], &reference, path, touched)
             }
             Scenario::GoThere => {
@@ -145,7 +146,9 @@ mod tests {
     /// A lap driven along a made-up path: weaving through the tires' gaps, stopping, over the box, back.
     #[test]
     fn a_lap_is_judged_command_by_command() {
-        let layout = Layout::new(&CourseConfig { return_via_m: Vec::new(), ..CourseConfig::default() });
+        let square =
+            CourseConfig { return_via_m: Vec::new(), box_m: [9.3, 0.0], box_yaw_rad: 0.0, ..Default::default() };
+        let layout = Layout::new(&square);
         let mut pts = vec![];
         // Weave: through (3.1, 0) and (5.3, 0), beside the tires.
         for (x, y) in [(0.0, 0.0), (2.0, 0.85), (3.1, 0.0), (4.2, -0.85), (5.3, 0.0), (6.4, 0.85), (7.3, 0.0)] {

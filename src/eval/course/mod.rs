@@ -27,6 +27,8 @@ pub struct Layout {
     /// Where zigzag's path ends (past the last tire, as in the data set) and where jump over's does.
     pub zigzag_end: Vec3,
     pub jump_end: Vec3,
+    /// The direction the box is jumped in.
+    pub box_forward: Vec3,
     pub zigzag_station: Vec3,
     pub jump_station: Vec3,
     /// Where "go there" sends the robot, in turn: the way back, then the start.
@@ -57,10 +59,11 @@ impl Layout {
                     height_m: c.tire_height_m,
                 })
                 .collect(),
-            the_box: ObstacleConfig::Box { position_m: [c.box_along_m, 0.0], size_m: c.box_size_m, yaw_rad: 0.0 },
+            the_box: ObstacleConfig::Box { position_m: c.box_m, size_m: c.box_size_m, yaw_rad: c.box_yaw_rad },
             // The data set's paths: zigzag ends 0.9 m past the last tire, jump over 1.4 m past the box.
             zigzag_end: Vec3::new(last + 0.9, 0.0, 0.0),
-            jump_end: Vec3::new(c.box_along_m + 1.4, 0.0, 0.0),
+            jump_end: p(c.box_m) + Vec3::new(c.box_yaw_rad.cos(), c.box_yaw_rad.sin(), 0.0) * 1.4,
+            box_forward: Vec3::new(c.box_yaw_rad.cos(), c.box_yaw_rad.sin(), 0.0),
             zigzag_station: p(c.zigzag_station_m),
             jump_station: p(c.jump_station_m),
             go_there_targets: c.return_via_m.iter().map(|v| p(*v)).chain([Vec3::ZERO]).collect(),
@@ -112,11 +115,12 @@ impl Layout {
         (1..=self.tires.len()).map(|i| format!("tire{i}")).chain(["box".to_string()]).collect()
     }
 
-    /// ... and where their bodies are (their centres), m.
-    pub fn rigid_body_positions(&self) -> Vec<[f32; 3]> {
+    /// ... and where their bodies are (their centres, m) and their yaw (rad).
+    pub fn rigid_body_poses(&self) -> Vec<([f32; 3], f32)> {
         let at = |o: &ObstacleConfig, h: f32| {
             let p = o.position();
-            [p[0], p[1], 0.5 * h]
+            let yaw = if let ObstacleConfig::Box { yaw_rad, .. } = o { *yaw_rad } else { 0.0 };
+            ([p[0], p[1], 0.5 * h], yaw)
         };
         self.tires.iter().map(|t| at(t, self.tire_height_m)).chain([at(&self.the_box, self.box_height_m)]).collect()
     }
@@ -356,10 +360,12 @@ mod tests {
         let scene: SceneConfig = toml::from_str(&crate::config::to_toml(&l.scene()).unwrap()).unwrap();
         assert_eq!(scene.obstacles, l.obstacles());
         let lap = l.lap();
-        assert_eq!(lap.len(), 8);
-        assert_eq!(lap[6], Step::new(Scenario::GoThere, Some(Vec3::ZERO)));
+        assert_eq!(lap.len(), 7);
+        assert_eq!(lap[5], Step::new(Scenario::GoThere, Some(Vec3::ZERO)));
+        // The jump ends 1.4 m past the box, along its facing.
+        assert!(l.jump_end.distance(Vec3::new(8.7 + 0.99, -1.5 - 0.99, 0.0)) < 0.01, "{:?}", l.jump_end);
         // For go there the person stands beside the robot, toward the target.
-        let at = l.station(&lap[6], Vec3::new(-1.8, 1.4, 0.0)).unwrap();
+        let at = l.station(&lap[5], Vec3::new(-1.8, 1.4, 0.0)).unwrap();
         assert!((at.distance(Vec3::new(-1.8, 1.4, 0.0)) - 1.9).abs() < 0.05, "{at:?}");
         assert_eq!(l.station(&lap[1], Vec3::ZERO), None);
     }

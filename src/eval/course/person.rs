@@ -160,7 +160,8 @@ impl CoursePerson {
                 near(self.layout.zigzag_end) || robot.x > self.layout.zigzag_end.x + self.layout.arrived_m
             }
             Scenario::JumpOver => {
-                near(self.layout.jump_end) || robot.x > self.layout.jump_end.x + self.layout.arrived_m
+                let past = (robot - self.layout.jump_end).dot(self.layout.box_forward);
+                near(self.layout.jump_end) || past > self.layout.arrived_m
             }
             Scenario::GoThere => self.lap_steps[self.step].target.is_some_and(near),
             _ => held_s >= self.layout.stop_hold_s,
@@ -322,8 +323,8 @@ impl Scene for CoursePerson {
             tracked: robot.is_some(),
             ..body(ROBOT_BODY_ID, robot.map_or([0.0, 0.0, 0.3], |r| r.0), robot.map_or(0.0, |r| r.1))
         }];
-        for (i, p) in self.layout.rigid_body_positions().iter().enumerate() {
-            rigid_bodies.push(body(FIRST_OBSTACLE_ID + i as i32, *p, 0.0));
+        for (i, (p, yaw)) in self.layout.rigid_body_poses().iter().enumerate() {
+            rigid_bodies.push(body(FIRST_OBSTACLE_ID + i as i32, *p, *yaw));
         }
         let bones = [
             h.pelvis_m,
