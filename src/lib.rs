@@ -7,6 +7,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
+pub mod cluster;
 pub mod config;
 pub mod deploy;
 pub mod eval;

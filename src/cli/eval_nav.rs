@@ -66,6 +66,93 @@ pub struct NavEvalArgs {
     /// Where a shard's partial report goes (JSON; `-`: one line on stdout).
     #[arg(long, value_name = "FILE|-", default_value = "-")]
     pub partial: String,
+    /// Run the evaluation as `--shards` jobs on a Ray cluster (its head's dashboard, e.g.
+    /// http://127.0.0.1:8265), each `lure eval nav ... --shard I/N` with this command's other arguments,
+    /// then merge them; a failed shard is resubmitted. The workers must see this binary, the data and the
+    /// policy at the same paths (a shared file system).
+    #[arg(long, value_name = "URL", conflicts_with_all = ["shard", "shard_from_env"])]
+    pub ray: Option<String>,
+    /// Shards for `--ray`.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub shards: usize,
+    /// CPUs each shard reserves on the cluster (and its threads).
+    #[arg(long, default_value_t = 1, requires = "ray")]
+    pub shard_cpus: usize,
+    /// Resubmissions of a failed shard before giving up.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub retries: u32,
+    /// Where `--ray`'s shards write their parts: a directory every node sees (removed parts once merged).
+    #[arg(long, value_name = "DIR", default_value = "lure-shards", requires = "ray")]
+    pub shard_dir: PathBuf,
+}
+
+/// The flags of `lure eval nav` that stay with the driver of a `--ray` run (with whether each takes a value).
+const DRIVER_FLAGS: &[(&str, bool)] = &[
+    ("--ray", true),
+    ("--shards", true),
+    ("--shard-cpus", true),
+    ("--retries", true),
+    ("--shard-dir", true),
+    ("--json", false),
+    ("--report", true),
+];
+
+/// `--ray`: the evaluation as shards on the cluster, merged.
+fn by_ray(a: &NavEvalArgs, url: &str) -> anyhow::Result<Vec<NavReport>> {
+    anyhow::ensure!((1..=10_000).contains(&a.shards), "--shards: expected 1 to 10000, got {}", a.shards);
+    anyhow::ensure!((1..=1024).contains(&a.shard_cpus), "--shard-cpus: expected 1 to 1024, got {}", a.shard_cpus);
+    let cluster = crate::cluster::RayCluster::new(url)?;
+    let exe = std::env::current_exe().context("finding the lure executable")?;
+    let cwd = std::env::current_dir().context("the working directory")?;
+    let run = format!("{:x}", std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_millis());
+    let dir = cwd.join(&a.shard_dir).join(run);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let part = |i: usize| dir.join(format!("part-{i}-of-{}.json", a.shards));
+    // This command's arguments but the driver's own.
+    let mut rest = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(x) = args.next() {
+        let flag = x.split('=').next().unwrap_or("");
+        match DRIVER_FLAGS.iter().find(|(f, _)| *f == flag) {
+            Some((_, true)) if !x.contains('=') => {
+                args.next();
+            }
+            Some(_) => {}
+            None => rest.push(x),
+        }
+    }
+    let tasks: Vec<crate::cluster::Task> = (0..a.shards)
+        .map(|i| {
+            let mut cmd = vec![exe.display().to_string()];
+            cmd.extend(rest.iter().cloned());
+            cmd.extend([
+                "--shard".to_string(),
+                format!("{i}/{}", a.shards),
+                "--partial".into(),
+                part(i).display().to_string(),
+            ]);
+            let entrypoint = format!(
+                "cd {} && RAYON_NUM_THREADS={} {}",
+                crate::cluster::shell_words(&[cwd.display().to_string()]),
+                a.shard_cpus,
+                crate::cluster::shell_words(&cmd)
+            );
+            crate::cluster::Task { name: format!("shard-{i}-of-{}", a.shards), entrypoint }
+        })
+        .collect();
+    eprintln!("submitting {} shards to {url}: {}", a.shards, tasks[0].entrypoint);
+    let t0 = Instant::now();
+    cluster.run_all(&tasks, a.shard_cpus as f64, a.retries, |m| eprintln!("ray: {m}"))?;
+    let parts = (0..a.shards)
+        .map(|i| Ok((part(i).display().to_string(), crate::eval::shard::read(&part(i))?)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    eprintln!("{} shards done in {:.0} s; merging", a.shards, t0.elapsed().as_secs_f64());
+    let merged = crate::eval::shard::merge(&parts)?;
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Some(parent) = dir.parent() {
+        let _ = std::fs::remove_dir(parent);
+    }
+    Ok(merged)
 }
 
 pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
@@ -74,6 +161,10 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         "--report compares methods with both modalities (Fig. 6); evaluate --modalities {} without it",
         a.modalities.name()
     );
+    if let Some(url) = &a.ray {
+        let reports = by_ray(&a, url)?;
+        return finish(&a, &reports);
+    }
     let mut ctx = a.input.load()?;
     let verbal = verbal_input(&a, &mut ctx)?;
     let expert = a.policy.as_os_str() == "expert";
@@ -148,7 +239,12 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
         eprintln!("shard {shard}: {jobs} of {total} jobs (episode x scale, {robots} robots each) in {wall:.0} s");
         return Ok(ExitCode::SUCCESS);
     }
-    for r in &reports {
+    finish(&a, &reports)
+}
+
+/// Prints the reports (a table, `--json`) and writes `--report`.
+fn finish(a: &NavEvalArgs, reports: &[NavReport]) -> anyhow::Result<ExitCode> {
+    for r in reports {
         eprintln!(
             "{} ({}{}), {} episodes x {} scales x {} robots, {:.0} s",
             r.method,
@@ -196,6 +292,8 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    let Some(first) = reports.first() else { anyhow::bail!("no episodes to evaluate") };
+    let (verbal, method) = (&first.verbal, &first.method);
     if let Some(g) = &verbal.grounding {
         eprintln!(
             "verbal: {} inputs{} grounded: {} right, {} another command, {} not understood",
@@ -206,7 +304,7 @@ pub fn run(a: NavEvalArgs) -> anyhow::Result<ExitCode> {
             g.not_understood
         );
     }
-    let json = crate::eval::nav::reports_json(&reports)?;
+    let json = crate::eval::nav::reports_json(reports)?;
     if a.json {
         outln!("{json}");
     }

@@ -3,9 +3,9 @@
 
 use super::nav_common::NavInputArgs;
 use crate::nav::rounds::Round;
-use crate::nav::train::{Checkpoint, Method, Start, train};
+use crate::nav::train::{Checkpoint, Method, Start, train_with};
 use anyhow::Context;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -28,9 +28,145 @@ pub struct NavArgs {
     /// more of its rounds (DAgger's mixture continuing from its round count). Its layout must be this data's.
     #[arg(long, value_name = "BASE", conflicts_with = "resume")]
     pub init: Option<PathBuf>,
+    /// Run each DAgger round's rollouts as `--shards` jobs on a Ray cluster (its head's dashboard, e.g.
+    /// http://127.0.0.1:8265): each round's policy is written beside `--out`, each job rolls out a share of
+    /// the scenes (`lure train nav ... --rollout-round K --rollout-share I/N`) into a file beside it, and the
+    /// learner aggregates and fits as here. The workers must see this binary, the data and `--out`'s
+    /// directory at the same paths. The same policy as without `--ray`, for the same seed.
+    #[arg(long, value_name = "URL", conflicts_with = "rollout_round")]
+    pub ray: Option<String>,
+    /// Shards per round for `--ray`.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub shards: usize,
+    /// CPUs each shard reserves (and its threads).
+    #[arg(long, default_value_t = 1, requires = "ray")]
+    pub shard_cpus: usize,
+    /// Resubmissions of a failed shard.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub retries: u32,
+    /// A `--ray` job: roll out round K's share of the scenes with `--rollout-policy` into `--rollout-out`.
+    #[arg(long, value_name = "K", requires_all = ["rollout_policy", "rollout_share", "rollout_out"])]
+    pub rollout_round: Option<usize>,
+    #[arg(long, value_name = "FILE")]
+    pub rollout_policy: Option<PathBuf>,
+    #[arg(long, value_name = "I/N")]
+    pub rollout_share: Option<String>,
+    #[arg(long, value_name = "FILE")]
+    pub rollout_out: Option<PathBuf>,
+}
+
+/// The flags that stay with the learner of a `--ray` run (with whether each takes a value).
+const DRIVER_FLAGS: &[(&str, bool)] = &[
+    ("--ray", true),
+    ("--shards", true),
+    ("--shard-cpus", true),
+    ("--retries", true),
+    ("--resume", false),
+    ("--init", true),
+];
+
+fn parse_share(s: &str) -> anyhow::Result<(usize, usize)> {
+    let bad = || anyhow::anyhow!("--rollout-share `{s}`: expected I/N with I < N");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n) = (i.parse::<usize>().map_err(|_| bad())?, n.parse::<usize>().map_err(|_| bad())?);
+    anyhow::ensure!(n > 0 && i < n, bad());
+    Ok((i, n))
+}
+
+/// A `--ray` job's work: one share of round K's rollouts, written to `--rollout-out`.
+fn rollout_worker(a: &NavArgs, round: usize) -> anyhow::Result<ExitCode> {
+    let t0 = Instant::now();
+    let ctx = a.input.load()?;
+    let (train_eps, _) = ctx.split();
+    let rs = ctx.rollout_setup();
+    let (path, out) =
+        (a.rollout_policy.as_deref().unwrap_or(Path::new("")), a.rollout_out.as_deref().unwrap_or(Path::new("")));
+    let share = parse_share(a.rollout_share.as_deref().unwrap_or(""))?;
+    let policy = crate::nav::policy::NavPolicy::load(path, &ctx.layout).context("--rollout-policy")?;
+    let (seed, beta) = crate::nav::train::round_seed_and_beta(&ctx.cfg, round);
+    let cue = crate::nav::train::cue_of(&ctx.cfg, a.method);
+    let eps = crate::nav::rounds::rollout_episodes(&train_eps);
+    let got = crate::nav::rounds::on_policy_share(&rs, &policy, beta, &eps, cue, true, seed, share)?;
+    got.save(out)?;
+    eprintln!(
+        "round {round} share {}/{}: {} of {} scene jobs, {} rows to {} ({:.0} s)",
+        share.0,
+        share.1,
+        got.jobs.len(),
+        got.jobs_total,
+        got.data.len(),
+        out.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Rounds' rollouts as jobs on a Ray cluster.
+struct RayRollouts {
+    cluster: crate::cluster::RayCluster,
+    /// The worker's command line but for the round's own arguments.
+    command: Vec<String>,
+    cwd: PathBuf,
+    out: PathBuf,
+    shards: usize,
+    cpus: usize,
+    retries: u32,
+    dim: usize,
+}
+
+impl crate::nav::train::RoundRollouts for RayRollouts {
+    fn rollouts(
+        &self,
+        _rs: &crate::nav::rollout::RolloutSetup,
+        policy: &crate::nav::policy::NavPolicy,
+        r: &crate::nav::train::RoundSpec,
+    ) -> anyhow::Result<crate::nav::rounds::OnPolicy> {
+        let side = |suffix: String| crate::nn::sidecar(&self.out, &suffix);
+        let policy_file = side(format!(".round-{}.safetensors", r.round));
+        policy.save(&policy_file)?;
+        let parts: Vec<PathBuf> =
+            (0..self.shards).map(|i| side(format!(".round-{}.part-{i}.safetensors", r.round))).collect();
+        let tasks: Vec<crate::cluster::Task> = parts
+            .iter()
+            .enumerate()
+            .map(|(i, part)| {
+                let mut cmd = self.command.clone();
+                cmd.extend([
+                    "--rollout-round".to_string(),
+                    r.round.to_string(),
+                    "--rollout-policy".into(),
+                    policy_file.display().to_string(),
+                    "--rollout-share".into(),
+                    format!("{i}/{}", self.shards),
+                    "--rollout-out".into(),
+                    part.display().to_string(),
+                ]);
+                let entrypoint = format!(
+                    "cd {} && RAYON_NUM_THREADS={} {}",
+                    crate::cluster::shell_words(&[self.cwd.display().to_string()]),
+                    self.cpus,
+                    crate::cluster::shell_words(&cmd)
+                );
+                crate::cluster::Task { name: format!("round-{}-share-{i}-of-{}", r.round, self.shards), entrypoint }
+            })
+            .collect();
+        self.cluster.run_all(&tasks, self.cpus as f64, self.retries, |m| eprintln!("ray: {m}"))?;
+        let shares = parts
+            .iter()
+            .map(|p| crate::nav::rounds::RolloutShare::load(p, self.dim))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for p in parts.iter().chain([&policy_file]) {
+            let _ = std::fs::remove_file(p);
+            let _ = std::fs::remove_file(crate::nn::sidecar(p, ".json"));
+        }
+        crate::nav::rounds::combine(shares, r.cue)
+    }
 }
 
 pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
+    if let Some(round) = a.rollout_round {
+        return rollout_worker(&a, round);
+    }
     let t0 = Instant::now();
     let ctx = a.input.load()?;
     let (cfg, scenes, texts) = (&ctx.cfg, &ctx.scenes, &ctx.texts);
@@ -62,36 +198,78 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         }
         None => (Start::Fresh, 0),
     };
-    let (mut policy, rounds) = train(&rs, &train_eps, a.method, start, Some(checkpoint), |r: &Round| {
-        let mut held = if r.held_share.is_finite() {
-            format!(", cueing held {:.0}% of the steps", 100.0 * r.held_share)
-        } else {
-            String::new()
-        };
-        if r.skipped_cues > 0 {
-            held += &format!(" and skipped {} cues catching up", r.skipped_cues);
+    let ray = match &a.ray {
+        Some(url) => {
+            anyhow::ensure!((1..=10_000).contains(&a.shards), "--shards: expected 1 to 10000, got {}", a.shards);
+            anyhow::ensure!((1..=1024).contains(&a.shard_cpus), "--shard-cpus: expected 1 to 1024");
+            let mut command =
+                vec![std::env::current_exe().context("finding the lure executable")?.display().to_string()];
+            let mut args = std::env::args().skip(1);
+            while let Some(x) = args.next() {
+                let flag = x.split('=').next().unwrap_or("");
+                match DRIVER_FLAGS.iter().find(|(f, _)| *f == flag) {
+                    Some((_, true)) if !x.contains('=') => {
+                        args.next();
+                    }
+                    Some(_) => {}
+                    None => command.push(x),
+                }
+            }
+            Some(RayRollouts {
+                cluster: crate::cluster::RayCluster::new(url)?,
+                command,
+                cwd: std::env::current_dir()?,
+                out: a.out.clone(),
+                shards: a.shards,
+                cpus: a.shard_cpus,
+                retries: a.retries,
+                dim: ctx.layout.input_dim(),
+            })
         }
-        // GAIL does not roll out the held-out episodes: no on-policy loss to show.
-        let on_policy = if r.on_policy_val_loss.is_finite() {
-            format!(", {:.4} m^2 (on-policy)", r.on_policy_val_loss)
-        } else {
-            String::new()
-        };
-        let split = if r.fit_s > 0.0 {
-            format!(" (rollout {:.0} s, fit {:.0} s, validation {:.0} s)", r.rollout_s, r.fit_s, r.validate_s)
-        } else {
-            String::new()
-        };
-        eprintln!(
-            "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s{split}",
-            r.round,
-            first + cfg.dagger_iterations.max(1),
-            r.rows,
-            r.train_loss,
-            r.val_loss,
-            r.wall_s
-        );
-    })?;
+        None => None,
+    };
+    let rollouts: &dyn crate::nav::train::RoundRollouts = match &ray {
+        Some(r) => r,
+        None => &crate::nav::train::Local,
+    };
+    let (mut policy, rounds) = train_with(
+        &rs,
+        &train_eps,
+        a.method,
+        start,
+        Some(checkpoint),
+        rollouts,
+        |r: &Round| {
+            let mut held = if r.held_share.is_finite() {
+                format!(", cueing held {:.0}% of the steps", 100.0 * r.held_share)
+            } else {
+                String::new()
+            };
+            if r.skipped_cues > 0 {
+                held += &format!(" and skipped {} cues catching up", r.skipped_cues);
+            }
+            // GAIL does not roll out the held-out episodes: no on-policy loss to show.
+            let on_policy = if r.on_policy_val_loss.is_finite() {
+                format!(", {:.4} m^2 (on-policy)", r.on_policy_val_loss)
+            } else {
+                String::new()
+            };
+            let split = if r.fit_s > 0.0 {
+                format!(" (rollout {:.0} s, fit {:.0} s, validation {:.0} s)", r.rollout_s, r.fit_s, r.validate_s)
+            } else {
+                String::new()
+            };
+            eprintln!(
+                "round {}/{}: {} rows, train loss {:.4} {train_loss_unit}, validation loss {:.4} m^2 (demonstrations){on_policy}{held}, {:.0} s{split}",
+                r.round,
+                first + cfg.dagger_iterations.max(1),
+                r.rows,
+                r.train_loss,
+                r.val_loss,
+                r.wall_s
+            );
+        },
+    )?;
     // The last checkpoint's record (config, rounds, optimiser step: what `--resume` reads), and the run's.
     let mut record = match std::mem::take(&mut policy.meta.record) {
         serde_json::Value::Object(m) => m,

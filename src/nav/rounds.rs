@@ -161,17 +161,55 @@ pub fn on_policy(
     augment: bool,
     seed: u64,
 ) -> anyhow::Result<OnPolicy> {
+    let share = on_policy_share(rs, policy, beta, episodes, cue, augment, seed, (0, 1))?;
+    combine(vec![share], cue)
+}
+
+/// One scene job's part of a share: its rows (in the share's data, in job order) and counters.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JobRows {
+    pub job: usize,
+    pub rows: usize,
+    pub steps: u64,
+    pub held_steps: u64,
+    pub skipped_cues: u64,
+}
+
+/// A share of a round's rollouts: the scene jobs `(i, n)` takes (every n-th from the i-th; each seeded by
+/// its episode and scene, not by the share), their rows in job order.
+#[derive(Debug, Clone)]
+pub struct RolloutShare {
+    pub jobs_total: usize,
+    pub jobs: Vec<JobRows>,
+    pub data: Dataset,
+}
+
+/// The scene jobs of `share` rolled out, as [`on_policy`] rolls them out.
+#[allow(clippy::too_many_arguments)]
+pub fn on_policy_share(
+    rs: &RolloutSetup,
+    policy: &NavPolicy,
+    beta: f32,
+    episodes: &[&EpisodeRef],
+    cue: f32,
+    augment: bool,
+    seed: u64,
+    share: (usize, usize),
+) -> anyhow::Result<RolloutShare> {
     let cfg = rs.cfg;
+    anyhow::ensure!(share.1 > 0 && share.0 < share.1, "rollout share {}/{}: expected I/N with I < N", share.0, share.1);
     // With augmentation, each episode's robots are shared among its scenes; without, one robot in the
     // recorded scene.
-    let jobs = if augment {
+    let all = if augment {
         scene_jobs(episodes.len(), cfg.robots_per_episode, cfg.scenes_per_episode)
     } else {
         scene_jobs(episodes.len(), 1, 1)
     };
-    let sets: Vec<anyhow::Result<RolloutOut>> = jobs
+    let mine: Vec<(usize, SceneJob)> =
+        all.iter().copied().enumerate().filter(|(j, _)| j % share.1 == share.0).collect();
+    let sets: Vec<anyhow::Result<RolloutOut>> = mine
         .par_iter()
-        .map(|job| {
+        .map(|(_, job)| {
             let (scene, e, name) = episodes[job.episode];
             let seed = scene_seed(seed, job.episode, job.scene);
             let mut r = Rng::seed(seed);
@@ -198,17 +236,84 @@ pub fn on_policy(
             rollout(rs, &ep, driver, &opt)
         })
         .collect();
-    let mut data = Dataset::new(rs.layout.input_dim());
-    let (mut steps, mut held, mut skipped_cues) = (0u64, 0u64, 0u64);
-    for s in sets {
+    let mut out = RolloutShare { jobs_total: all.len(), jobs: Vec::new(), data: Dataset::new(rs.layout.input_dim()) };
+    for ((job, _), s) in mine.iter().zip(sets) {
         let s = s?;
-        data.extend(s.data);
-        steps += s.steps;
-        held += s.held_steps;
-        skipped_cues += s.skipped_cues;
+        let (steps, held_steps, skipped_cues) = (s.steps, s.held_steps, s.skipped_cues);
+        out.jobs.push(JobRows { job: *job, rows: s.data.len(), steps, held_steps, skipped_cues });
+        out.data.extend(s.data);
+    }
+    Ok(out)
+}
+
+/// Shares of one round's rollouts put together as one whole rollout gives them: every job once, its rows
+/// in job order.
+pub fn combine(shares: Vec<RolloutShare>, cue: f32) -> anyhow::Result<OnPolicy> {
+    let total = shares.first().map_or(0, |s| s.jobs_total);
+    anyhow::ensure!(shares.iter().all(|s| s.jobs_total == total), "rollout shares of different rounds");
+    let dim = shares.first().map_or(0, |s| s.data.dim);
+    // Each job's rows: (share, first row, rows).
+    let mut at: Vec<Option<(usize, usize, JobRows)>> = vec![None; total];
+    for (k, s) in shares.iter().enumerate() {
+        anyhow::ensure!(s.data.dim == dim, "rollout shares of different inputs");
+        let mut row = 0;
+        for j in &s.jobs {
+            let slot = at.get_mut(j.job).ok_or_else(|| anyhow::anyhow!("rollout job {} of {total}", j.job))?;
+            anyhow::ensure!(slot.is_none(), "rollout job {} given twice", j.job);
+            *slot = Some((k, row, *j));
+            row += j.rows;
+        }
+        anyhow::ensure!(
+            row == s.data.len(),
+            "a rollout share's rows do not add up ({row} listed, {} held)",
+            s.data.len()
+        );
+    }
+    let mut data = Dataset::new(dim);
+    let (mut steps, mut held, mut skipped_cues) = (0u64, 0u64, 0u64);
+    for (job, a) in at.iter().enumerate() {
+        let (k, first, j) = a.ok_or_else(|| anyhow::anyhow!("rollout job {job} of {total} is missing"))?;
+        let s = &shares[k].data;
+        data.rows.extend_from_slice(&s.rows[first * dim..(first + j.rows) * dim]);
+        data.labels.extend_from_slice(&s.labels[first..first + j.rows]);
+        steps += j.steps;
+        held += j.held_steps;
+        skipped_cues += j.skipped_cues;
     }
     let held_share = if cue > 0.0 && steps > 0 { held as f32 / steps as f32 } else { f32::NAN };
     Ok(OnPolicy { data, held_share, skipped_cues })
+}
+
+impl RolloutShare {
+    /// Writes the share: its rows (`path`, safetensors) and its jobs (`path`.json).
+    pub fn save(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        self.data.save(path)?;
+        let meta = serde_json::json!({ "jobs_total": self.jobs_total, "jobs": self.jobs });
+        let j = crate::nn::sidecar(path, ".json");
+        std::fs::write(&j, serde_json::to_string(&meta)?).map_err(|e| anyhow::anyhow!("writing {}: {e}", j.display()))
+    }
+
+    pub fn load(path: &std::path::Path, dim: usize) -> anyhow::Result<Self> {
+        let data = Dataset::load(path, dim)?;
+        let j = crate::nn::sidecar(path, ".json");
+        let text = std::fs::read_to_string(&j).map_err(|e| anyhow::anyhow!("reading {}: {e}", j.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", j.display()))?;
+        let jobs_total =
+            v["jobs_total"].as_u64().ok_or_else(|| anyhow::anyhow!("{}: no jobs_total", j.display()))? as usize;
+        let jobs =
+            serde_json::from_value(v["jobs"].clone()).map_err(|e| anyhow::anyhow!("{}: jobs: {e}", j.display()))?;
+        Ok(Self { jobs_total, jobs, data })
+    }
+}
+
+/// Whether episode `k` of `n` is held out to validate on (every fifth, when there are five).
+pub fn is_validation(n: usize, k: usize) -> bool {
+    n >= 5 && k % 5 == 4
+}
+
+/// The episodes DAgger rolls out: those [`split_demonstrations`] keeps for training.
+pub fn rollout_episodes<'e, 'a>(episodes: &'e [EpisodeRef<'a>]) -> Vec<&'e EpisodeRef<'a>> {
+    episodes.iter().enumerate().filter(|(k, _)| !is_validation(episodes.len(), *k)).map(|(_, e)| e).collect()
 }
 
 /// An episode to train or evaluate on: its scene, itself and its name.
@@ -226,7 +331,7 @@ pub struct Split<'e, 'a> {
 }
 
 pub fn split_demonstrations<'e, 'a>(rs: &RolloutSetup, episodes: &'e [EpisodeRef<'a>]) -> Split<'e, 'a> {
-    let is_val = |k: usize| episodes.len() >= 5 && k % 5 == 4;
+    let is_val = |k: usize| is_validation(episodes.len(), k);
     let mut out = Split {
         demos: Dataset::new(rs.layout.input_dim()),
         val: Dataset::new(rs.layout.input_dim()),
@@ -250,6 +355,35 @@ pub fn split_demonstrations<'e, 'a>(rs: &RolloutSetup, episodes: &'e [EpisodeRef
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shares_combine_in_job_order_and_bad_sets_are_refused() {
+        let share = |jobs: &[(usize, usize)]| {
+            let mut data = Dataset::new(1);
+            let mut rows = Vec::new();
+            for &(job, n) in jobs {
+                for r in 0..n {
+                    data.push(&[(job * 10 + r) as f32], [job as f32, r as f32]);
+                }
+                rows.push(JobRows { job, rows: n, steps: 10, held_steps: 5, skipped_cues: 1 });
+            }
+            RolloutShare { jobs_total: 4, jobs: rows, data }
+        };
+        let whole = combine(vec![share(&[(0, 2), (1, 1), (2, 0), (3, 3)])], 0.5).unwrap();
+        let parts = combine(vec![share(&[(1, 1), (3, 3)]), share(&[(0, 2), (2, 0)])], 0.5).unwrap();
+        assert_eq!(
+            (parts.data.rows.clone(), parts.data.labels.clone()),
+            (whole.data.rows.clone(), whole.data.labels.clone())
+        );
+        assert_eq!(whole.data.rows, vec![0.0, 1.0, 10.0, 30.0, 31.0, 32.0]);
+        assert_eq!((parts.held_share, parts.skipped_cues), (0.5, 4));
+        assert!(
+            combine(vec![share(&[(0, 2), (1, 1)])], 0.5).unwrap_err().to_string().contains("job 2 of 4 is missing")
+        );
+        assert!(
+            combine(vec![share(&[(0, 2)]), share(&[(0, 2)])], 0.5).unwrap_err().to_string().contains("given twice")
+        );
+    }
 
     #[test]
     fn an_episode_s_robots_are_shared_out_among_its_scenes() {

@@ -5,7 +5,7 @@
 use super::data::{Dataset, fit, loss};
 use super::policy::NavPolicy;
 use super::rollout::RolloutSetup;
-use super::rounds::{EpisodeRef, Round, Split, on_policy, split_demonstrations};
+use super::rounds::{EpisodeRef, OnPolicy, Round, Split, on_policy, split_demonstrations};
 use crate::nn::Adam;
 use crate::rng::Rng;
 use anyhow::Context;
@@ -126,6 +126,41 @@ pub fn rounds_done(policy: &NavPolicy) -> usize {
     rounds.map_or(0, |r| r.iter().filter_map(|x| x["round"].as_u64()).max().unwrap_or(0) as usize)
 }
 
+/// A DAgger round's rollouts: what they are given, and where they run.
+pub struct RoundSpec<'a> {
+    pub round: usize,
+    pub beta: f32,
+    pub cue: f32,
+    pub seed: u64,
+    /// The episodes rolled out (the training split's training share).
+    pub episodes: &'a [&'a EpisodeRef<'a>],
+}
+
+/// Runs a round's rollouts: here ([`Local`]), or sharded elsewhere (`lure train nav --ray`), giving what
+/// [`on_policy`] gives here.
+pub trait RoundRollouts {
+    fn rollouts(&self, rs: &RolloutSetup, policy: &NavPolicy, round: &RoundSpec) -> anyhow::Result<OnPolicy>;
+}
+
+/// The rollouts on this machine.
+pub struct Local;
+
+impl RoundRollouts for Local {
+    fn rollouts(&self, rs: &RolloutSetup, policy: &NavPolicy, r: &RoundSpec) -> anyhow::Result<OnPolicy> {
+        on_policy(rs, policy, r.beta, r.episodes, r.cue, true, r.seed)
+    }
+}
+
+/// Round `round`'s rollout seed and DAgger's mixture (the expert drives with probability beta = beta0^round).
+pub fn round_seed_and_beta(cfg: &crate::config::NavConfig, round: usize) -> (u64, f32) {
+    (cfg.seed ^ ((round as u64) << 32), cfg.dagger_beta.powi(round as i32))
+}
+
+/// The cueing probability `method` rolls out with.
+pub fn cue_of(cfg: &crate::config::NavConfig, method: Method) -> f32 {
+    if method == Method::Lure { cfg.cue_probability } else { 0.0 }
+}
+
 /// Trains a policy by `method` on `episodes` (each with its scene); `progress` sees each round.
 ///
 /// Every fifth episode (when there are five) is held out to validate on, two ways: the demonstration
@@ -137,6 +172,19 @@ pub fn train(
     method: Method,
     start: Start,
     checkpoint: Option<Checkpoint>,
+    progress: impl FnMut(&Round),
+) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
+    train_with(rs, episodes, method, start, checkpoint, &Local, progress)
+}
+
+/// [`train`] with each round's rollouts run by `rollouts`.
+pub fn train_with(
+    rs: &RolloutSetup,
+    episodes: &[EpisodeRef],
+    method: Method,
+    start: Start,
+    checkpoint: Option<Checkpoint>,
+    rollouts: &dyn RoundRollouts,
     mut progress: impl FnMut(&Round),
 ) -> anyhow::Result<(NavPolicy, Vec<Round>)> {
     if method == Method::Gail {
@@ -152,7 +200,7 @@ pub fn train(
     }
     let cfg = rs.cfg;
     let Split { demos, val, train_eps, val_eps } = split_demonstrations(rs, episodes);
-    let cue = if method == Method::Lure { cfg.cue_probability } else { 0.0 };
+    let cue = cue_of(cfg, method);
     let on_policy_val = |p: &NavPolicy| -> anyhow::Result<f32> {
         if val_eps.is_empty() {
             return Ok(f32::NAN);
@@ -189,10 +237,9 @@ pub fn train(
         let clock = std::time::Instant::now();
         if method != Method::Bc && round > 0 {
             // Roll out the current policy, label what it visits, aggregate.
-            let seed = cfg.seed ^ ((round as u64) << 32);
-            // DAgger's mixture: the expert drives with probability beta = beta0^round.
-            let beta = cfg.dagger_beta.powi(round as i32);
-            let got = on_policy(rs, &policy, beta, &train_eps, cue, true, seed)?;
+            let (seed, beta) = round_seed_and_beta(cfg, round);
+            let spec = RoundSpec { round, beta, cue, seed, episodes: &train_eps };
+            let got = rollouts.rollouts(rs, &policy, &spec)?;
             (held_share, skipped_cues) = (got.held_share, got.skipped_cues);
             data.extend(got.data);
             data.cap(cfg.max_rows, &mut rng);

@@ -19,7 +19,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 const FLOORS: &[&[&str]] = &[
-    &["config", "geom", "rng"],
+    &["config", "geom", "rng", "cluster"],
     &["scenario", "robot", "nn"],
     &["sim"],
     &["locomotion"],
