@@ -174,12 +174,13 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
     let mut md = String::from("# The paper's experiments, ours beside its figures\n\n");
     let _ = writeln!(
         md,
-        "Made by `lure report paper --data {data} --out {} --robots {}{}`; each result below by the command shown \
+        "Made by `lure report paper --data {data} --out {} --robots {}{}{}`; each result below by the command shown \
          (reused from this directory when it was already there). Success is the paper's criteria per scenario, \
          navigation error the mean distance to the recorded trajectory (m), {} robots per run at the protocol's five \
          terrain scales.\n",
         a.out.display(),
         a.robots,
+        if a.methods.len() == 4 { String::new() } else { a.methods.iter().map(|m| format!(" --method {m}")).collect() },
         a.sets.iter().map(|x| format!(" --set {x}")).collect::<String>(),
         a.robots
     );
@@ -211,7 +212,7 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
         let methods: Vec<(&str, &Value)> = evals.iter().map(|(m, e)| (*m, e)).collect();
         let _ = writeln!(
             md,
-            "## Fig. 6: the four methods (V-C)\n\nEach method trained on subject 1's sessions (seed 1, the default \
+            "## Fig. 6: the methods (V-C)\n\nEach method trained on subject 1's sessions (seed 1, the default \
              config; LURE is `{}`), evaluated on them. The paper's figure is bars without printed values; its text: \
              {}. Training sessions:\n",
             a.base,
@@ -332,16 +333,21 @@ fn course_section(a: &PaperArgs) -> anyhow::Result<String> {
         "## The multi-obstacle course (V-F, Fig. 7)\n\n`{cmd}`: `lure deploy --robot sim` in the course's scene \
          (configs/course.toml), fed live by the project's NatNet server playing a synthetic person (subject 1's \
          style) who says each command over verbal UDP and watches the robot through `--telemetry`: zigzag through \
-         the tires, stop, jump over the box, go there back to the start (by the points of `return_via_m`), stop; \
-         {} laps with no reset. Each command judged by its scenario's criterion on the robot's true path until \
-         the next command.\n\n**Laps in a row: {} of {}** ({} done; the paper: 5 of 5). {:.0} s, {} control \
-         periods overran.\n\n| command | met its criterion |\n|---|---|\n",
+         the tires, stop, jump over the box, stop, go there back to the start (by the points of `return_via_m`), \
+         stop; {} laps with no reset. Each command judged by its scenario's criterion on the robot's true path \
+         until the next command.\n\n**Laps in a row: {} of {}** ({} done; the paper: 5 of 5). {:.0} s, {} control \
+         periods overran; {}.\n\n| command | met its criterion |\n|---|---|\n",
         r["laps"],
         r["laps_in_a_row"],
         r["laps"],
         r["laps_completed"],
         r["wall_s"].as_f64().unwrap_or(f64::NAN),
-        r["overruns"]
+        r["overruns"],
+        match r["ended_in"].as_str() {
+            Some("damp") => "the run ended when the watchdog damped the robot (it fell)".to_string(),
+            Some(m) => format!("deploy ended in `{m}`"),
+            None => "how deploy ended is not known".to_string(),
+        }
     );
     for seg in r["segments"].as_array().into_iter().flatten() {
         let _ = writeln!(md, "| {} | {} of {} |", seg[0].as_str().unwrap_or("?"), seg[1], seg[2]);

@@ -193,6 +193,9 @@ pub struct CourseReport {
     pub wall_s: f64,
     /// Deploy's control periods that overran their deadline (real time on this machine).
     pub overruns: Option<u64>,
+    /// The mode deploy ended in: `damp` when the watchdog stopped the run (a fall), else where the person
+    /// had finished (`drive`).
+    pub ended_in: Option<String>,
 }
 
 /// Runs the course: writes the scene and the mapping, starts the person's NatNet server, runs `lure deploy
@@ -270,7 +273,14 @@ pub fn run(spec: &RunSpec) -> anyhow::Result<CourseReport> {
             per_lap.iter().flat_map(|l| &l.segments).filter(|s| s.scenario == sc).collect();
         by.push((sc, all.iter().filter(|s| s.success).count() as u32, all.len() as u32));
     }
-    let overruns = std::fs::read_to_string(&deploy_log).ok().and_then(|t| overruns_of(&t));
+    let deploy_said = std::fs::read_to_string(&deploy_log).unwrap_or_default();
+    let overruns = overruns_of(&deploy_said);
+    let ended_in = deploy_said
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("wrote "))
+        .and_then(|l| l.rsplit("ended in ").next())
+        .map(|m| m.trim().to_string());
     let report = CourseReport {
         laps: spec.cfg.laps,
         laps_in_a_row,
@@ -281,6 +291,7 @@ pub fn run(spec: &RunSpec) -> anyhow::Result<CourseReport> {
         log,
         wall_s: t0.elapsed().as_secs_f64(),
         overruns,
+        ended_in,
     };
     let svg = plot::svg(&layout, &report, &track);
     write("course.svg", svg)?;
