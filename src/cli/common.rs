@@ -35,3 +35,32 @@ impl SetupArgs {
         Setup::load(self.robot.as_deref(), self.sim.as_deref(), &self.scene, sets)
     }
 }
+
+/// This process's command line (after the program) without `flags` (each with whether it takes a value, as
+/// `--flag VALUE` or `--flag=VALUE`): what a `--ray` driver passes on to the jobs it submits.
+pub fn args_without(flags: &[(&str, bool)]) -> Vec<String> {
+    let mut rest = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(x) = args.next() {
+        let flag = x.split('=').next().unwrap_or("");
+        match flags.iter().find(|(f, _)| *f == flag) {
+            Some((_, true)) if !x.contains('=') => {
+                args.next();
+            }
+            Some(_) => {}
+            None => rest.push(x),
+        }
+    }
+    rest
+}
+
+/// A `--ray` job's shell command: in `cwd`, with `threads` threads, `exe` and `args`.
+pub fn ray_entrypoint(cwd: &std::path::Path, threads: usize, exe: &std::path::Path, args: &[String]) -> String {
+    let mut cmd = vec![exe.display().to_string()];
+    cmd.extend(args.iter().cloned());
+    format!(
+        "cd {} && RAYON_NUM_THREADS={threads} {}",
+        crate::cluster::shell_words(&[cwd.display().to_string()]),
+        crate::cluster::shell_words(&cmd)
+    )
+}

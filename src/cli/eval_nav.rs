@@ -109,34 +109,17 @@ fn by_ray(a: &NavEvalArgs, url: &str) -> anyhow::Result<Vec<NavReport>> {
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let part = |i: usize| dir.join(format!("part-{i}-of-{}.json", a.shards));
     // This command's arguments but the driver's own.
-    let mut rest = Vec::new();
-    let mut args = std::env::args().skip(1);
-    while let Some(x) = args.next() {
-        let flag = x.split('=').next().unwrap_or("");
-        match DRIVER_FLAGS.iter().find(|(f, _)| *f == flag) {
-            Some((_, true)) if !x.contains('=') => {
-                args.next();
-            }
-            Some(_) => {}
-            None => rest.push(x),
-        }
-    }
+    let rest = super::common::args_without(DRIVER_FLAGS);
     let tasks: Vec<crate::cluster::Task> = (0..a.shards)
         .map(|i| {
-            let mut cmd = vec![exe.display().to_string()];
-            cmd.extend(rest.iter().cloned());
-            cmd.extend([
+            let mut args = rest.clone();
+            args.extend([
                 "--shard".to_string(),
                 format!("{i}/{}", a.shards),
                 "--partial".into(),
                 part(i).display().to_string(),
             ]);
-            let entrypoint = format!(
-                "cd {} && RAYON_NUM_THREADS={} {}",
-                crate::cluster::shell_words(&[cwd.display().to_string()]),
-                a.shard_cpus,
-                crate::cluster::shell_words(&cmd)
-            );
+            let entrypoint = super::common::ray_entrypoint(&cwd, a.shard_cpus, &exe, &args);
             crate::cluster::Task { name: format!("shard-{i}-of-{}", a.shards), entrypoint }
         })
         .collect();

@@ -104,8 +104,9 @@ fn rollout_worker(a: &NavArgs, round: usize) -> anyhow::Result<ExitCode> {
 /// Rounds' rollouts as jobs on a Ray cluster.
 struct RayRollouts {
     cluster: crate::cluster::RayCluster,
-    /// The worker's command line but for the round's own arguments.
-    command: Vec<String>,
+    /// The worker's executable and arguments but for the round's own.
+    exe: PathBuf,
+    args: Vec<String>,
     cwd: PathBuf,
     out: PathBuf,
     shards: usize,
@@ -130,8 +131,8 @@ impl crate::nav::train::RoundRollouts for RayRollouts {
             .iter()
             .enumerate()
             .map(|(i, part)| {
-                let mut cmd = self.command.clone();
-                cmd.extend([
+                let mut args = self.args.clone();
+                args.extend([
                     "--rollout-round".to_string(),
                     r.round.to_string(),
                     "--rollout-policy".into(),
@@ -141,12 +142,7 @@ impl crate::nav::train::RoundRollouts for RayRollouts {
                     "--rollout-out".into(),
                     part.display().to_string(),
                 ]);
-                let entrypoint = format!(
-                    "cd {} && RAYON_NUM_THREADS={} {}",
-                    crate::cluster::shell_words(&[self.cwd.display().to_string()]),
-                    self.cpus,
-                    crate::cluster::shell_words(&cmd)
-                );
+                let entrypoint = super::common::ray_entrypoint(&self.cwd, self.cpus, &self.exe, &args);
                 crate::cluster::Task { name: format!("round-{}-share-{i}-of-{}", r.round, self.shards), entrypoint }
             })
             .collect();
@@ -202,22 +198,11 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
         Some(url) => {
             anyhow::ensure!((1..=10_000).contains(&a.shards), "--shards: expected 1 to 10000, got {}", a.shards);
             anyhow::ensure!((1..=1024).contains(&a.shard_cpus), "--shard-cpus: expected 1 to 1024");
-            let mut command =
-                vec![std::env::current_exe().context("finding the lure executable")?.display().to_string()];
-            let mut args = std::env::args().skip(1);
-            while let Some(x) = args.next() {
-                let flag = x.split('=').next().unwrap_or("");
-                match DRIVER_FLAGS.iter().find(|(f, _)| *f == flag) {
-                    Some((_, true)) if !x.contains('=') => {
-                        args.next();
-                    }
-                    Some(_) => {}
-                    None => command.push(x),
-                }
-            }
+            let exe = std::env::current_exe().context("finding the lure executable")?;
             Some(RayRollouts {
                 cluster: crate::cluster::RayCluster::new(url)?,
-                command,
+                exe,
+                args: super::common::args_without(DRIVER_FLAGS),
                 cwd: std::env::current_dir()?,
                 out: a.out.clone(),
                 shards: a.shards,

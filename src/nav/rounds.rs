@@ -114,6 +114,7 @@ impl Round {
 }
 
 /// What rolling a policy out gave: the labelled states, and the share of steps cueing held.
+#[derive(Debug)]
 pub struct OnPolicy {
     pub data: Dataset,
     pub held_share: f32,

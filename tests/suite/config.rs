@@ -25,6 +25,10 @@ fn every_config_file_parses_and_round_trips() {
                 stack.push(path);
                 continue;
             }
+            // Beside the configs, not configs: the cluster job files (configs/cluster/).
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
             let rel = path.strip_prefix(repo()).unwrap().to_string_lossy().replace('\\', "/");
             match rel.as_str() {
                 "configs/robot.toml" => round_trip::<RobotConfig>(&path),
@@ -36,6 +40,7 @@ fn every_config_file_parses_and_round_trips() {
                 "configs/synthetic.toml" => round_trip::<lure::config::SyntheticConfig>(&path),
                 "configs/deploy.toml" => round_trip::<lure::config::DeployConfig>(&path),
                 "configs/speech.toml" => round_trip::<lure::config::SpeechConfig>(&path),
+                "configs/course.toml" => round_trip::<lure::config::CourseConfig>(&path),
                 r if r.starts_with("configs/scenes/") => round_trip::<SceneConfig>(&path),
                 other => panic!("{other}: no config type known for this file; add it to this test"),
             }
