@@ -188,7 +188,9 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
     // Fig. 5: the data set.
     let inspect_out = a.out.join("dataset.json");
     let cmd = step(&[s("inspect"), data.clone(), s("--json")], &inspect_out, true)?;
-    md.push_str(&fig5(&read_json(&inspect_out)?, &cmd));
+    let (fig5_md, fig5_svg) = fig5(&read_json(&inspect_out)?, &cmd);
+    md.push_str(&fig5_md);
+    write(&a.out.join("fig5.svg"), &fig5_svg)?;
 
     // Fig. 6.
     if !a.methods.is_empty() {
@@ -371,8 +373,8 @@ fn course_section(a: &PaperArgs) -> anyhow::Result<String> {
     Ok(md)
 }
 
-/// Fig. 5: time and episodes per scenario and subject.
-fn fig5(inspect: &Value, cmd: &str) -> String {
+/// Fig. 5: time and episodes per scenario and subject, as Markdown and as bars (minutes).
+fn fig5(inspect: &Value, cmd: &str) -> (String, String) {
     let mut by: std::collections::BTreeMap<(String, String), (f64, u64)> = Default::default();
     for session in inspect["sessions"].as_array().into_iter().flatten() {
         let subject = session["subject"].as_str().unwrap_or("?").to_string();
@@ -408,6 +410,20 @@ fn fig5(inspect: &Value, cmd: &str) -> String {
     for (t, n) in total {
         let _ = write!(md, " **{:.1} min, {n}** |", t / 60.0);
     }
-    md.push_str("\n\n");
-    md
+    md.push_str("\n\n![Fig. 5](fig5.svg)\n\n");
+    let names: Vec<String> = subjects.iter().map(|s| format!("subject {s}")).collect();
+    let groups: Vec<(String, Vec<Option<f64>>)> = crate::scenario::Scenario::ALL
+        .iter()
+        .map(|sc| {
+            let v = subjects
+                .iter()
+                .map(|s| by.get(&((*s).clone(), sc.name().to_string())).map(|(t, _)| t / 60.0))
+                .collect();
+            (sc.name().to_string(), v)
+        })
+        .collect();
+    let max = groups.iter().flat_map(|(_, v)| v.iter().flatten()).fold(0.0f64, |a, b| a.max(*b)).ceil();
+    let series: Vec<&str> = names.iter().map(String::as_str).collect();
+    let svg = paper::bars_svg_to("Fig. 5: minutes of luring per scenario and subject", &series, &groups, max);
+    (md, svg)
 }

@@ -174,6 +174,12 @@ pub fn both_beats_either(both: &Value, verbal: &Value, gesture: &Value, split_na
 
 /// A grouped bar chart (values in [0, 1]) as SVG: one group per label, one bar per series in each.
 pub fn bars_svg(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>>)]) -> String {
+    bars_svg_to(title, series, groups, 1.0)
+}
+
+/// [`bars_svg`] with values in [0, `max`].
+pub fn bars_svg_to(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>>)], max: f64) -> String {
+    let max = if max.is_finite() && max > 0.0 { max } else { 1.0 };
     const COLORS: [&str; 6] = ["#e53935", "#42a5f5", "#66bb6a", "#9e9e9e", "#8d6e63", "#ffb300"];
     let (bar, gap, h, top, left) = (14.0, 18.0, 200.0, 40.0, 40.0);
     let group_w = bar * series.len() as f64 + gap;
@@ -190,14 +196,14 @@ pub fn bars_svg(title: &str, series: &[&str], groups: &[(String, Vec<Option<f64>
             "<line x1=\"{left}\" x2=\"{:.0}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"4\" y=\"{:.1}\">{:.2}</text>",
             width - 10.0,
             y + 4.0,
-            k as f64 / 4.0
+            max * k as f64 / 4.0
         );
     }
     for (g, (label, values)) in groups.iter().enumerate() {
         let x0 = left + g as f64 * group_w;
         for (k, v) in values.iter().enumerate() {
             let Some(v) = v else { continue };
-            let bh = h * v.clamp(0.0, 1.0);
+            let bh = h * (v / max).clamp(0.0, 1.0);
             let _ = writeln!(
                 svg,
                 "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"{bar}\" height=\"{bh:.1}\" fill=\"{}\"><title>{label}, {}: {v:.3}</title></rect>",
@@ -362,5 +368,8 @@ mod tests {
         assert!(f.contains("| zigzag | 0.95 | 0.05 | 0.90 | 0.10 |") && f.contains("**0.95** | **0.05**"), "{f}");
         let svg = fig_six_svg(&[("lure", &l), ("dagger", &d)], "training");
         assert!(svg.contains("average, dagger: 0.900"), "{svg}");
+        // Minutes on a 0-10 axis: 5 is half the 200 px plot.
+        let svg = bars_svg_to("t", &["a"], &[("g".into(), vec![Some(5.0)])], 10.0);
+        assert!(svg.contains("height=\"100.0\"") && svg.contains(">10.00</text>"), "{svg}");
     }
 }
