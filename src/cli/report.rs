@@ -326,6 +326,7 @@ fn paper_report(a: &PaperArgs) -> anyhow::Result<ExitCode> {
 /// The course (V-F): `lure eval course` with the base policy, its laps and segments.
 fn course_section(a: &PaperArgs) -> anyhow::Result<String> {
     let dir = a.out.join("course");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let out = dir.join("course.json");
     let mut args = vec!["eval".to_string(), "course".into(), "--out".into(), dir.display().to_string()];
     args.extend(["--policy".to_string(), a.base.clone()]);

@@ -330,6 +330,11 @@ fn report_paper_makes_table_one_and_reuses_its_results() {
         "--novel-subject",
         "1",
         "--no-ablation",
+        "--no-course",
+        "--method",
+        "lure",
+        "--method",
+        "bc",
         "--robots",
         "1",
         "--set",
@@ -346,11 +351,17 @@ fn report_paper_makes_table_one_and_reuses_its_results() {
     let md = std::fs::read_to_string(out.join("README.md")).unwrap();
     assert!(md.contains("## Fig. 5: the data set") && md.contains("| come-here | 0."), "{md}");
     assert!(md.contains("## Table I") && md.contains("(paper 0.66 -> 0.87)") && md.contains("--init"), "{md}");
-    assert!(!md.contains("## Table II"));
+    assert!(!md.contains("## Table II") && !md.contains("course"));
+    // Fig. 6: the base as LURE, BC trained into methods/; each figure also as bars.
+    assert!(md.contains("## Fig. 6") && md.contains("| lure: success | error m | bc: success |"), "{md}");
+    assert!(out.join("methods/bc.safetensors").exists());
+    for svg in ["fig5.svg", "fig6.svg", "table1.svg"] {
+        assert!(std::fs::read_to_string(out.join(svg)).unwrap().starts_with("<svg"), "{svg}");
+    }
     let after: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("adaptation/after-s1.json")).unwrap()).unwrap();
     assert_eq!(after["reports"][0]["method"], "lure");
     let err = ok(&lure(&report));
-    assert!(!err.contains("running") && err.matches("reusing").count() == 4, "{err}");
+    assert!(!err.contains("running") && err.matches("reusing").count() == 7, "{err}");
     assert_eq!(std::fs::read_to_string(out.join("README.md")).unwrap(), md);
 }
