@@ -69,6 +69,7 @@ pub fn parse(text: &str) -> anyhow::Result<Partial> {
 pub fn merge(parts: &[(String, Partial)]) -> anyhow::Result<Vec<NavReport>> {
     let Some((first_name, first)) = parts.first() else { anyhow::bail!("no parts to merge") };
     let count = first.shard.count;
+    anyhow::ensure!((1..=100_000).contains(&count), "{first_name}: a split into {count} shards (1 to 100000)");
     let mut seen = vec![false; count];
     for (name, p) in parts {
         anyhow::ensure!(
@@ -76,6 +77,12 @@ pub fn merge(parts: &[(String, Partial)]) -> anyhow::Result<Vec<NavReport>> {
             "{name}: shard {} of another split than {first_name}'s {}",
             p.shard,
             first.shard
+        );
+        anyhow::ensure!(
+            p.shard.count > 0 && p.shard.index < p.shard.count,
+            "{name}: shard {} is not one of {} (I/N with I < N)",
+            p.shard,
+            p.shard.count
         );
         anyhow::ensure!(p.seed == first.seed, "{name}: seed {} where {first_name} has {}", p.seed, first.seed);
         anyhow::ensure!(!seen[p.shard.index], "{name}: shard {} is given twice", p.shard);
@@ -190,6 +197,10 @@ mod tests {
         assert!(e.contains("shards missing: 1/3"), "{e}");
         let e = merge(&[parts[0].clone(), parts[0].clone()]).unwrap_err().to_string();
         assert!(e.contains("given twice"), "{e}");
+        // A part's shard comes from a file: one out of range is refused, not a panic.
+        let mut odd = parts[0].clone();
+        odd.1.shard = Shard { index: 7, count: 3 };
+        assert!(merge(&[odd]).unwrap_err().to_string().contains("is not one of 3"));
         let mut other = parts[1].clone();
         other.1.splits[0].meta.robots = 20;
         let e = merge(&[parts[0].clone(), other, parts[2].clone()]).unwrap_err().to_string();
