@@ -252,6 +252,7 @@ pub fn on_policy_share(
 pub fn combine(shares: Vec<RolloutShare>, cue: f32) -> anyhow::Result<OnPolicy> {
     let total = shares.first().map_or(0, |s| s.jobs_total);
     anyhow::ensure!(shares.iter().all(|s| s.jobs_total == total), "rollout shares of different rounds");
+    anyhow::ensure!(total <= 10_000_000, "a round of {total} rollout jobs (a damaged share?)");
     let dim = shares.first().map_or(0, |s| s.data.dim);
     // Each job's rows: (share, first row, rows).
     let mut at: Vec<Option<(usize, usize, JobRows)>> = vec![None; total];
