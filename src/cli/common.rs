@@ -64,3 +64,33 @@ pub fn ray_entrypoint(cwd: &std::path::Path, threads: usize, exe: &std::path::Pa
         crate::cluster::shell_words(&cmd)
     )
 }
+
+/// How a `--ray` run splits its work (`lure eval nav`, `lure train nav`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct RayJobs {
+    /// Shards (jobs; per round when training) for `--ray`.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub shards: usize,
+    /// CPUs each shard reserves on the cluster (and its threads).
+    #[arg(long, default_value_t = 1, requires = "ray")]
+    pub shard_cpus: usize,
+    /// Resubmissions of a failed shard before giving up.
+    #[arg(long, default_value_t = 2, requires = "ray")]
+    pub retries: u32,
+}
+
+impl RayJobs {
+    /// Their flags, each with whether it takes a value: the driver's own, not passed on to the jobs.
+    pub const FLAGS: [(&'static str, bool); 4] =
+        [("--ray", true), ("--shards", true), ("--shard-cpus", true), ("--retries", true)];
+
+    pub fn check(&self) -> anyhow::Result<()> {
+        anyhow::ensure!((1..=10_000).contains(&self.shards), "--shards: expected 1 to 10000, got {}", self.shards);
+        anyhow::ensure!(
+            (1..=1024).contains(&self.shard_cpus),
+            "--shard-cpus: expected 1 to 1024, got {}",
+            self.shard_cpus
+        );
+        Ok(())
+    }
+}

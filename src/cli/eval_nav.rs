@@ -2,6 +2,7 @@
 //! episodes and on held-out sessions, as a table, JSON, and (`--report DIR`) a markdown report and a bar
 //! chart comparing every method evaluated into that directory.
 
+use super::common::RayJobs;
 use super::nav_common::NavInputArgs;
 use crate::eval::nav::{JobSpec, NavReport, ReportMeta, Shard, VerbalInput, aggregate, jobs, run_jobs, selected};
 use crate::eval::shard::{Partial, PartialFile, PartialSplit, jobs_digest};
@@ -72,15 +73,8 @@ pub struct NavEvalArgs {
     /// policy at the same paths (a shared file system).
     #[arg(long, value_name = "URL", conflicts_with_all = ["shard", "shard_from_env"])]
     pub ray: Option<String>,
-    /// Shards for `--ray`.
-    #[arg(long, default_value_t = 2, requires = "ray")]
-    pub shards: usize,
-    /// CPUs each shard reserves on the cluster (and its threads).
-    #[arg(long, default_value_t = 1, requires = "ray")]
-    pub shard_cpus: usize,
-    /// Resubmissions of a failed shard before giving up.
-    #[arg(long, default_value_t = 2, requires = "ray")]
-    pub retries: u32,
+    #[command(flatten)]
+    pub jobs: super::common::RayJobs,
     /// Where `--ray`'s shards write their parts: a directory every node sees (removed parts once merged).
     #[arg(long, value_name = "DIR", default_value = "lure-shards", requires = "ray")]
     pub shard_dir: PathBuf,
@@ -88,10 +82,10 @@ pub struct NavEvalArgs {
 
 /// The flags of `lure eval nav` that stay with the driver of a `--ray` run (with whether each takes a value).
 const DRIVER_FLAGS: &[(&str, bool)] = &[
-    ("--ray", true),
-    ("--shards", true),
-    ("--shard-cpus", true),
-    ("--retries", true),
+    RayJobs::FLAGS[0],
+    RayJobs::FLAGS[1],
+    RayJobs::FLAGS[2],
+    RayJobs::FLAGS[3],
     ("--shard-dir", true),
     ("--json", false),
     ("--report", true),
@@ -99,37 +93,36 @@ const DRIVER_FLAGS: &[(&str, bool)] = &[
 
 /// `--ray`: the evaluation as shards on the cluster, merged.
 fn by_ray(a: &NavEvalArgs, url: &str) -> anyhow::Result<Vec<NavReport>> {
-    anyhow::ensure!((1..=10_000).contains(&a.shards), "--shards: expected 1 to 10000, got {}", a.shards);
-    anyhow::ensure!((1..=1024).contains(&a.shard_cpus), "--shard-cpus: expected 1 to 1024, got {}", a.shard_cpus);
+    a.jobs.check()?;
     let cluster = crate::cluster::RayCluster::new(url)?;
     let exe = std::env::current_exe().context("finding the lure executable")?;
     let cwd = std::env::current_dir().context("the working directory")?;
     let run = format!("{:x}", std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_millis());
     let dir = cwd.join(&a.shard_dir).join(run);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let part = |i: usize| dir.join(format!("part-{i}-of-{}.json", a.shards));
+    let part = |i: usize| dir.join(format!("part-{i}-of-{}.json", a.jobs.shards));
     // This command's arguments but the driver's own.
     let rest = super::common::args_without(DRIVER_FLAGS);
-    let tasks: Vec<crate::cluster::Task> = (0..a.shards)
+    let tasks: Vec<crate::cluster::Task> = (0..a.jobs.shards)
         .map(|i| {
             let mut args = rest.clone();
             args.extend([
                 "--shard".to_string(),
-                format!("{i}/{}", a.shards),
+                format!("{i}/{}", a.jobs.shards),
                 "--partial".into(),
                 part(i).display().to_string(),
             ]);
-            let entrypoint = super::common::ray_entrypoint(&cwd, a.shard_cpus, &exe, &args);
-            crate::cluster::Task { name: format!("shard-{i}-of-{}", a.shards), entrypoint }
+            let entrypoint = super::common::ray_entrypoint(&cwd, a.jobs.shard_cpus, &exe, &args);
+            crate::cluster::Task { name: format!("shard-{i}-of-{}", a.jobs.shards), entrypoint }
         })
         .collect();
-    eprintln!("submitting {} shards to {url}: {}", a.shards, tasks[0].entrypoint);
+    eprintln!("submitting {} shards to {url}: {}", a.jobs.shards, tasks[0].entrypoint);
     let t0 = Instant::now();
-    cluster.run_all(&tasks, a.shard_cpus as f64, a.retries, |m| eprintln!("ray: {m}"))?;
-    let parts = (0..a.shards)
+    cluster.run_all(&tasks, a.jobs.shard_cpus as f64, a.jobs.retries, |m| eprintln!("ray: {m}"))?;
+    let parts = (0..a.jobs.shards)
         .map(|i| Ok((part(i).display().to_string(), crate::eval::shard::read(&part(i))?)))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    eprintln!("{} shards done in {:.0} s; merging", a.shards, t0.elapsed().as_secs_f64());
+    eprintln!("{} shards done in {:.0} s; merging", a.jobs.shards, t0.elapsed().as_secs_f64());
     let merged = crate::eval::shard::merge(&parts)?;
     let _ = std::fs::remove_dir_all(&dir);
     if let Some(parent) = dir.parent() {

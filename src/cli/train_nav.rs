@@ -1,6 +1,7 @@
 //! `lure train nav`: trains the navigation policy by LURE (DAgger with progressive goal cueing), DAgger,
 //! BC or GAIL on the sessions of a data directory, with a progress line per round.
 
+use super::common::RayJobs;
 use super::nav_common::NavInputArgs;
 use crate::nav::rounds::Round;
 use crate::nav::train::{Checkpoint, Method, Start, train_with};
@@ -35,15 +36,8 @@ pub struct NavArgs {
     /// directory at the same paths. The same policy as without `--ray`, for the same seed.
     #[arg(long, value_name = "URL", conflicts_with = "rollout_round")]
     pub ray: Option<String>,
-    /// Shards per round for `--ray`.
-    #[arg(long, default_value_t = 2, requires = "ray")]
-    pub shards: usize,
-    /// CPUs each shard reserves (and its threads).
-    #[arg(long, default_value_t = 1, requires = "ray")]
-    pub shard_cpus: usize,
-    /// Resubmissions of a failed shard.
-    #[arg(long, default_value_t = 2, requires = "ray")]
-    pub retries: u32,
+    #[command(flatten)]
+    pub jobs: super::common::RayJobs,
     /// A `--ray` job: roll out round K's share of the scenes with `--rollout-policy` into `--rollout-out`.
     #[arg(long, value_name = "K", requires_all = ["rollout_policy", "rollout_share", "rollout_out"])]
     pub rollout_round: Option<usize>,
@@ -57,10 +51,10 @@ pub struct NavArgs {
 
 /// The flags that stay with the learner of a `--ray` run (with whether each takes a value).
 const DRIVER_FLAGS: &[(&str, bool)] = &[
-    ("--ray", true),
-    ("--shards", true),
-    ("--shard-cpus", true),
-    ("--retries", true),
+    RayJobs::FLAGS[0],
+    RayJobs::FLAGS[1],
+    RayJobs::FLAGS[2],
+    RayJobs::FLAGS[3],
     ("--resume", false),
     ("--init", true),
 ];
@@ -196,8 +190,7 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
     };
     let ray = match &a.ray {
         Some(url) => {
-            anyhow::ensure!((1..=10_000).contains(&a.shards), "--shards: expected 1 to 10000, got {}", a.shards);
-            anyhow::ensure!((1..=1024).contains(&a.shard_cpus), "--shard-cpus: expected 1 to 1024");
+            a.jobs.check()?;
             let exe = std::env::current_exe().context("finding the lure executable")?;
             Some(RayRollouts {
                 cluster: crate::cluster::RayCluster::new(url)?,
@@ -205,9 +198,9 @@ pub fn run(a: NavArgs) -> anyhow::Result<ExitCode> {
                 args: super::common::args_without(DRIVER_FLAGS),
                 cwd: std::env::current_dir()?,
                 out: a.out.clone(),
-                shards: a.shards,
-                cpus: a.shard_cpus,
-                retries: a.retries,
+                shards: a.jobs.shards,
+                cpus: a.jobs.shard_cpus,
+                retries: a.jobs.retries,
                 dim: ctx.layout.input_dim(),
             })
         }

@@ -2,19 +2,8 @@
 //! validation loss, the evaluation prints the contract's JSON and writes its report, and a policy is
 //! refused when its inputs differ.
 
-use super::util::repo;
+use super::util::{lure, ok};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn lure(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lure")).args(args).current_dir(repo()).output().unwrap()
-}
-
-fn ok(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{err}");
-    err
-}
 
 fn sessions(dir: &Path) -> String {
     let data = dir.join("sessions");

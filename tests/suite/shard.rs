@@ -1,17 +1,29 @@
 //! Sharded evaluation: `lure eval nav --shard I/N` in separate processes, `lure report merge` of the parts,
 //! against one whole `lure eval nav --json` run.
 
-use super::util::repo;
-use std::process::{Command, Output};
+use super::util::{lure, ok, repo};
+use std::process::Command;
 
-fn lure(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lure")).args(args).current_dir(repo()).output().unwrap()
+/// Synthetic sessions of `scenarios`, three episodes each, under `dir`/sessions.
+fn sessions(dir: &std::path::Path, scenarios: &[&str]) -> String {
+    let d = dir.join("sessions").to_str().unwrap().to_string();
+    for scenario in scenarios {
+        ok(&lure(&["collect", "--synthetic", "--scenario", scenario, "--episodes", "3", "--quiet", "--out", &d]));
+    }
+    d
 }
 
-fn ok(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "{err}");
-    err
+/// The Ray cluster the Ray tests run on: `LURE_RAY_URL` (the head's dashboard; `.ci/run` starts one on
+/// loopback and sets `LURE_REQUIRE_RAY`); without one they are skipped, saying so, unless it is required.
+fn ray_url() -> Option<String> {
+    match std::env::var("LURE_RAY_URL") {
+        Ok(u) => Some(u),
+        Err(_) => {
+            assert!(std::env::var_os("LURE_REQUIRE_RAY").is_none(), "LURE_REQUIRE_RAY is set but LURE_RAY_URL is not");
+            eprintln!("skipped: no Ray cluster (set LURE_RAY_URL=http://HEAD:8265)");
+            None
+        }
+    }
 }
 
 /// The report without `wall_s`, the one field that differs.
@@ -22,11 +34,7 @@ fn without_wall(text: &str) -> String {
 #[test]
 fn three_shards_merge_into_the_whole_evaluation_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("sessions");
-    let d = data.to_str().unwrap();
-    for scenario in ["come-here", "zigzag"] {
-        ok(&lure(&["collect", "--synthetic", "--scenario", scenario, "--episodes", "3", "--quiet", "--out", d]));
-    }
+    let d = &sessions(dir.path(), &["come-here", "zigzag"]);
     let eval =
         ["eval", "nav", "--policy", "expert", "--data", d, "--robots", "2", "--set", "nav.eval_scales=[0.9,1.0]"];
     let whole = lure(&[&eval[..], &["--json"]].concat());
@@ -77,15 +85,10 @@ fn shard_pid(shard: &str) -> Option<u32> {
 /// `.ci/run` starts one on loopback): one shard's process is killed mid-run, Ray reports its job failed, the
 /// shard is resubmitted, and the merged report is still the whole evaluation's.
 #[test]
-#[ignore = "needs a Ray cluster: LURE_RAY_URL=http://HEAD:8265 (see .ci/run)"]
 fn ray_shards_survive_a_killed_worker_and_merge_into_the_whole() {
-    let url = std::env::var("LURE_RAY_URL").expect("LURE_RAY_URL: the Ray head's dashboard, http://HEAD:8265");
+    let Some(url) = ray_url() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("sessions");
-    let d = data.to_str().unwrap();
-    for scenario in ["come-here", "zigzag"] {
-        ok(&lure(&["collect", "--synthetic", "--scenario", scenario, "--episodes", "3", "--quiet", "--out", d]));
-    }
+    let d = &sessions(dir.path(), &["come-here", "zigzag"]);
     let eval =
         ["eval", "nav", "--policy", "expert", "--data", d, "--robots", "4", "--set", "nav.eval_scales=[0.9,1.0]"];
     let whole = lure(&[&eval[..], &["--json"]].concat());
@@ -117,15 +120,10 @@ fn ray_shards_survive_a_killed_worker_and_merge_into_the_whole() {
 /// `lure train nav --ray URL --shards 2` (`LURE_RAY_URL`): each round's rollouts as two Ray jobs, the
 /// learner aggregating their rows, gives the policy and the aggregate an unsharded run gives, to the bit.
 #[test]
-#[ignore = "needs a Ray cluster: LURE_RAY_URL=http://HEAD:8265 (see .ci/run)"]
 fn ray_sharded_dagger_rounds_train_the_same_policy() {
-    let url = std::env::var("LURE_RAY_URL").expect("LURE_RAY_URL: the Ray head's dashboard, http://HEAD:8265");
+    let Some(url) = ray_url() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("sessions");
-    let d = data.to_str().unwrap();
-    for scenario in ["come-here", "go-there"] {
-        ok(&lure(&["collect", "--synthetic", "--scenario", scenario, "--episodes", "3", "--quiet", "--out", d]));
-    }
+    let d = &sessions(dir.path(), &["come-here", "go-there"]);
     let small = ["--set", "nav.dagger_iterations=2", "--set", "nav.epochs=10", "--set", "nav.hidden=[32]"];
     let (a, b) = (dir.path().join("whole.safetensors"), dir.path().join("sharded.safetensors"));
     let train = ["train", "nav", "--method", "lure", "--data", d, "--set", "nav.robots_per_episode=2"];

@@ -43,3 +43,15 @@ pub fn run(world: &mut SimWorld, seconds: f32, mut f: impl FnMut(&SimWorld)) {
         f(world);
     }
 }
+
+/// `lure ARGS` run from the repository.
+pub fn lure(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_lure")).args(args).current_dir(repo()).output().unwrap()
+}
+
+/// Its stderr, after checking it succeeded.
+pub fn ok(o: &std::process::Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    err
+}
