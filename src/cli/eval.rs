@@ -29,7 +29,8 @@ pub struct TrackerArgs {
     /// The tracker: `shipped` (the shipped learned tracker), a learned one's file from `lure train tracker`
     /// (safetensors, with FILE.json beside it), or `trot` (the model-based trot controller). Its run-time
     /// options with `--set tracker.KEY=VALUE` (`prior_terrain_margin_m`, `prior_follow_terrain`,
-    /// `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`; the trot controller takes the first two).
+    /// `prior_gap_narrowing_m`, `yaw_rate_integral_per_s`, `yaw_rate_integral_max_radps`; the trot controller
+    /// takes the first three).
     #[arg(long, value_name = "FILE|trot|shipped", default_value = "shipped")]
     pub tracker: TrackerChoice,
     /// A learned tracker's file: the same as `--tracker FILE`.

@@ -18,6 +18,9 @@ pub struct SyntheticConfig {
     pub follow_beside_m: f32,
     /// ... and this far behind them, m. Default 0.2.
     pub follow_behind_m: f32,
+    /// Jump over: the box's height is drawn uniformly from this range, m (lowest, highest). Default
+    /// [0.15, 0.25]: knee height for a Go2-class robot, what a person luring a dog over a box would use.
+    pub jump_over_box_height_m: [f32; 2],
     /// How far ahead of the robot the rod's tip is held along the path, per scenario (follow me's rod follows
     /// the person instead), m.
     pub rod_lead_m: RodLead,
@@ -63,6 +66,7 @@ impl Default for SyntheticConfig {
             lead_timeout_s: 30.0,
             follow_beside_m: 0.7,
             follow_behind_m: 0.2,
+            jump_over_box_height_m: [0.15, 0.25],
             rod_lead_m: RodLead::default(),
         }
     }
@@ -90,6 +94,13 @@ impl ConfigFile for SyntheticConfig {
             let v = self.follow_behind_m;
             return Err(("follow_behind_m".into(), format!("expected a non-negative number, got {v}")));
         }
+        let [lo, hi] = self.jump_over_box_height_m;
+        if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
+            return Err((
+                "jump_over_box_height_m".into(),
+                format!("expected [lowest, highest] with 0 < lowest <= highest, got [{lo}, {hi}]"),
+            ));
+        }
         Ok(())
     }
 }
@@ -112,5 +123,8 @@ mod tests {
         assert!(e.contains("s.toml") && e.contains("rod_lead_m.jump-over"), "{e}");
         let e = parse_str::<SyntheticConfig>("[rod_lead_m]\njump_over = 1.0\n", "s.toml", &[]).unwrap_err();
         assert!(e.to_string().contains("jump_over"), "{e}");
+        let sets = ["jump_over_box_height_m=[0.25, 0.15]".to_string()];
+        let e = parse_str::<SyntheticConfig>(SyntheticConfig::EMBEDDED, "s.toml", &sets).unwrap_err().to_string();
+        assert!(e.contains("s.toml") && e.contains("jump_over_box_height_m"), "{e}");
     }
 }

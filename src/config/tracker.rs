@@ -35,6 +35,11 @@ pub struct TrackerTrainConfig {
     /// that much higher relative to the hips, less the mean of the four feet), so the trunk stays level and
     /// rises over a step. Default false (so a record written before the option loads as it was trained).
     pub prior_follow_terrain: bool,
+    /// With the trot prior: where the heightmap shows obstacles on both sides of the path and none on it (a
+    /// gap between tires), each foot lands this much nearer the robot's centre line, m, so the legs fit
+    /// through; elsewhere the stance is as wide as ever. Default 0 (off; a record from before the option
+    /// loads as it was trained).
+    pub prior_gap_narrowing_m: f32,
     /// When the policy runs (evaluation, navigation, the simulator), not in training: the yaw rate it and
     /// its prior are commanded is the command plus the integral of the command's error against the measured
     /// (gyro) yaw rate times this gain, 1/s, so that a policy biased on some turns still turns as asked.
@@ -175,6 +180,11 @@ pub struct RewardScales {
     pub feet_air_time_target_s: f32,
     /// Per second a robot at the curriculum's tire gap touches a tire (a foot on it). Default -2.
     pub tire_contact: f32,
+    /// Per second of an obstacle episode (commanded straight ahead), x the squared heading error against the
+    /// heading it started with, rad^2: holding the line through a start, a climb and a landing. Default 0 (off).
+    pub obstacle_heading: f32,
+    /// ... x the squared distance of the base from the line it started on, m^2. Default 0 (off).
+    pub obstacle_line: f32,
     /// Added once when the robot falls. Default -10.
     pub termination: f32,
 }
@@ -194,6 +204,7 @@ impl Default for TrackerTrainConfig {
             gait_prior: GaitPrior::Trot,
             prior_terrain_margin_m: 0.0,
             prior_follow_terrain: false,
+            prior_gap_narrowing_m: 0.0,
             yaw_rate_integral_per_s: 0.0,
             yaw_rate_integral_max_radps: 0.6,
             action_scale: 0.25,
@@ -240,6 +251,8 @@ impl Default for RewardScales {
             feet_air_time: 1.0,
             feet_air_time_target_s: 0.1,
             tire_contact: -2.0,
+            obstacle_heading: 0.0,
+            obstacle_line: 0.0,
             termination: -10.0,
         }
     }
@@ -270,6 +283,9 @@ impl ConfigFile for TrackerTrainConfig {
         }
         if !(c.episode_s > 0.0 && c.speed_mps[0] >= 0.0 && c.speed_mps[1] >= c.speed_mps[0]) {
             return bad("curriculum.episode_s", "expected a positive episode length and a speed range lo <= hi");
+        }
+        if !(0.0..=0.08).contains(&self.prior_gap_narrowing_m) {
+            return bad("prior_gap_narrowing_m", "expected a narrowing in [0, 0.08] m (the feet stand 0.14 m out)");
         }
         if !(0.0..0.5).contains(&self.prior_terrain_margin_m) {
             return bad("prior_terrain_margin_m", "expected a margin in [0, 0.5) m");

@@ -54,7 +54,7 @@ struct Plan {
 }
 
 /// Layouts are drawn in a frame with the robot at the origin facing +x, then placed in the world.
-fn plan(scenario: Scenario, rng: &mut Rng, spawn_z: f32) -> Plan {
+fn plan(scenario: Scenario, synthetic: &SyntheticConfig, rng: &mut Rng, spawn_z: f32) -> Plan {
     let side = if rng.unit() < 0.5 { 1.0f32 } else { -1.0 };
     let mut obstacles = Vec::new();
     let p = |x: f32, y: f32| Vec3::new(x, y, 0.0);
@@ -92,7 +92,7 @@ fn plan(scenario: Scenario, rng: &mut Rng, spawn_z: f32) -> Plan {
         }
         Scenario::JumpOver => {
             let bx = rng.uniform(1.8, 2.4);
-            let h = rng.uniform(0.10, 0.15);
+            let h = rng.in_range(synthetic.jump_over_box_height_m);
             obstacles.push(ObstacleConfig::Box { position_m: [bx, 0.0], size_m: [0.3, 1.0, h], yaw_rad: 0.0 });
             let person = p(bx + rng.uniform(2.2, 2.8), side * rng.uniform(0.5, 0.9));
             // The handler leads the robot over the box at a run (configs/synthetic.toml rod_lead_m).
@@ -283,7 +283,7 @@ pub fn record_episode(s: &EpisodeSetup, path: &Path) -> anyhow::Result<EpisodeRe
     let lead_m = super::rod_lead_m(&cfg.rod_lead_m, s.scenario);
     let mut rng = Rng::fork(s.seed, 77);
     let setup = s.setup;
-    let plan = plan(s.scenario, &mut rng, setup.robot_cfg.spawn.base_height_m);
+    let plan = plan(s.scenario, s.synthetic, &mut rng, setup.robot_cfg.spawn.base_height_m);
     let style = s.style;
     let terrain = SceneConfig {
         name: format!("synthetic {}", s.scenario),

@@ -7,7 +7,7 @@ use super::rollout::DECIMATION;
 use super::tracker::{Sensed, VelocityTracker};
 use super::trot::TrotController;
 use crate::config::{RobotConfig, SceneConfig, SimConfig, TrackerTrainConfig};
-use crate::geom::{Pose, Quat, Vec3, tilt};
+use crate::geom::{Pose, Quat, Vec3, tilt, yaw};
 use crate::rng::Rng;
 use crate::robot::RobotModel;
 use crate::sim::{NUM_FEET, NUM_JOINTS, PhysicalParams, PushSchedule, SimWorld, sample_params};
@@ -78,7 +78,8 @@ struct EnvRobot {
     course: Course,
     /// Box level of the curriculum.
     level: usize,
-    start_x_m: f32,
+    /// Where the episode started.
+    start: Pose,
     episode_s: f32,
     spawn: Pose,
     command: VelocityCommand,
@@ -156,7 +157,7 @@ impl TrackerEnv {
                 rng,
                 course: Course::Flat,
                 level: 0,
-                start_x_m: spawn.translation.x,
+                start: spawn,
                 episode_s: cfg.episode_s,
                 spawn,
                 command,
@@ -300,6 +301,14 @@ impl TrackerEnv {
     }
 }
 
+/// The reward rate (per s) for a robot of an obstacle episode, commanded straight ahead from `start`, at `pose`:
+/// its heading error and its distance from the start line, squared and weighted.
+fn off_line(k: &crate::config::RewardScales, start: &Pose, pose: &Pose) -> f32 {
+    let heading = crate::geom::wrap_angle(yaw(pose.rotation) - yaw(start.rotation));
+    let off = start.rotation.inverse() * (pose.translation - start.translation);
+    k.obstacle_heading * heading * heading + k.obstacle_line * off.y * off.y
+}
+
 /// The reward of robot `r` for the last control period; resets it when its episode ends.
 fn reward_and_reset(
     ew: &mut EnvWorld,
@@ -366,6 +375,9 @@ fn reward_and_reset(
     if er.course == Course::Tires && touching {
         rew += k.tire_contact * dt;
     }
+    if er.course != Course::Flat {
+        rew += off_line(k, &er.start, &s.world_from_base) * dt;
+    }
     if fell {
         rew += k.termination;
     }
@@ -375,7 +387,7 @@ fn reward_and_reset(
         let ret = er.episode_return;
         // The curriculum: up a level past the box, down on a fall or a stall.
         if let Course::Box(level) = er.course {
-            let progress = s.world_from_base.translation.x - er.start_x_m;
+            let progress = s.world_from_base.translation.x - er.start.translation.x;
             if !fell && progress > PASSED_M {
                 er.level = (level + 1).min(cfg.curriculum.box_heights_m.len() - 1);
             } else if fell || progress < 1.0 {
@@ -405,7 +417,7 @@ fn reward_and_reset(
             }
         };
         er.t_s = 0.0;
-        er.start_x_m = pose.translation.x;
+        er.start = pose;
         if er.course == Course::Flat {
             er.episode_s = cfg.episode_s;
             er.next_command_s = cfg.command_resample_s;
@@ -432,6 +444,27 @@ fn reward_and_reset(
 mod tests {
     use super::*;
     use crate::config::ObstacleConfig;
+
+    #[test]
+    fn leaving_the_start_line_or_heading_costs_in_proportion_to_its_square() {
+        let k = crate::config::RewardScales { obstacle_heading: -2.0, obstacle_line: -4.0, ..Default::default() };
+        let start = Pose::from_parts(Vec3::new(1.0, 2.0, 0.3), Quat::from_rotation_z(0.5));
+        let at = |along: f32, across: f32, turned: f32| {
+            let p = start.translation + start.rotation * Vec3::new(along, across, 0.0);
+            Pose::from_parts(p, Quat::from_rotation_z(0.5 + turned))
+        };
+        // Straight along the line, however far: nothing.
+        assert!(off_line(&k, &start, &at(2.0, 0.0, 0.0)).abs() < 1e-6);
+        // 0.1 m to either side: -4 x 0.01; turned 0.2 rad: -2 x 0.04; both add.
+        for side in [-1.0, 1.0] {
+            assert!((off_line(&k, &start, &at(1.0, 0.1 * side, 0.0)) + 0.04).abs() < 1e-5);
+            assert!((off_line(&k, &start, &at(1.0, 0.0, 0.2 * side)) + 0.08).abs() < 1e-5);
+        }
+        assert!((off_line(&k, &start, &at(1.0, 0.1, 0.2)) + 0.12).abs() < 1e-5);
+        // Off by default.
+        let off = crate::config::RewardScales::default();
+        assert_eq!(off_line(&off, &start, &at(1.0, 0.3, 0.4)), 0.0);
+    }
 
     #[test]
     fn curriculum_stations_stand_on_the_ground_apart_from_the_flat_field() {

@@ -39,8 +39,13 @@ pub fn record_path(policy: &Path) -> PathBuf {
 
 /// The keys of a trained tracker's config that may be changed when it runs (`--set tracker.KEY=VALUE` where a learned tracker runs): they act around
 /// the network, not inside it. The others shape its network or only its training.
-pub const RUN_TIME_KEYS: [&str; 4] =
-    ["prior_terrain_margin_m", "prior_follow_terrain", "yaw_rate_integral_per_s", "yaw_rate_integral_max_radps"];
+pub const RUN_TIME_KEYS: [&str; 5] = [
+    "prior_terrain_margin_m",
+    "prior_follow_terrain",
+    "prior_gap_narrowing_m",
+    "yaw_rate_integral_per_s",
+    "yaw_rate_integral_max_radps",
+];
 
 /// `cfg` with the run-time overrides `sets` (`key=value`, keys from [`RUN_TIME_KEYS`]) applied.
 pub fn with_run_time_sets(

@@ -37,6 +37,9 @@ pub struct TrotParams {
     /// over a step by half of it instead of the front legs folding under it (false: every foot at
     /// `stance_depth_m` below its hip).
     pub follow_terrain: bool,
+    /// In a gap (the heightmap shows obstacles on both sides of the path and none on it), each foot lands
+    /// this much nearer the centre line, m (0: the stance is as wide everywhere).
+    pub gap_narrowing_m: f32,
     /// The heightmap's grid (the simulator's `heightmap`): nearest and farthest sample along x, rightmost
     /// and leftmost along y, m, in the base's heading frame.
     pub scan_x_range_m: [f32; 2],
@@ -55,6 +58,7 @@ impl Default for TrotParams {
             dt_s: 0.02,
             terrain_margin_m: 0.0,
             follow_terrain: false,
+            gap_narrowing_m: 0.0,
             scan_x_range_m: crate::config::GridConfig::default().x_range_m,
             scan_y_range_m: crate::config::GridConfig::default().y_range_m,
         }
@@ -78,6 +82,7 @@ impl TrotParams {
         Self {
             terrain_margin_m: cfg.prior_terrain_margin_m,
             follow_terrain: cfg.prior_follow_terrain,
+            gap_narrowing_m: cfg.prior_gap_narrowing_m,
             ..Self::for_sim(sim)
         }
     }
@@ -98,6 +103,15 @@ const VELOCITY_INTEGRAL_LIMIT: f32 = 0.6;
 
 /// The most a foot's stance height follows the terrain, m (the legs reach 0.16-0.42 m below the hips).
 const MAX_TERRAIN_LIFT_M: f32 = 0.12;
+
+/// A gap: obstacles (this much above the ground under the base, m) within `GAP_SIDE_M` of the centre line on
+/// both sides, none within `GAP_FREE_M` of it, from `GAP_X_M` behind the base to as far ahead (m).
+const GAP_OBSTACLE_M: f32 = 0.05;
+const GAP_SIDE_M: f32 = 0.46;
+const GAP_FREE_M: f32 = 0.08;
+const GAP_X_M: [f32; 2] = [-0.45, 0.7];
+/// How fast the stance narrows or widens, m per s (a gap's narrowing in about a stride).
+const NARROWING_RATE_MPS: f32 = 0.2;
 
 /// With `follow_terrain`, the gait period near a step is this many times the period (slower swings).
 const STEP_PERIOD_FACTOR: f32 = 1.5;
@@ -124,6 +138,9 @@ pub struct TrotController {
     ground_z: [f32; NUM_FEET],
     /// Integrated forward, lateral and yaw-rate error (m/s, m/s, rad/s) added to the stride's command.
     bias: [Integral; 3],
+    /// How much nearer the centre line the feet land now, m (moves towards `gap_narrowing_m` in a gap, 0
+    /// elsewhere).
+    narrowing_m: f32,
 }
 
 impl TrotController {
@@ -154,6 +171,7 @@ impl TrotController {
             in_swing: [false; NUM_FEET],
             ground_z: [0.0; NUM_FEET],
             bias: [Integral::new(p.velocity_integral_per_s, VELOCITY_INTEGRAL_LIMIT, p.dt_s); 3],
+            narrowing_m: 0.0,
         };
         c.reset();
         c
@@ -181,6 +199,31 @@ impl TrotController {
             terrain_span(p, map, [x - STEP_LOOK_BEHIND_M, x + STEP_LOOK_AHEAD_M], leg.hip_in_base.y + f.y, 0.5 * cy)
                 .is_some_and(|(lo, hi)| hi - lo > 0.5 * p.clearance_m)
         })
+    }
+
+    /// Whether the heightmap shows a gap: obstacles on both sides of the path near the robot, none on it.
+    fn in_gap(&self, map: &crate::sim::HeightMap) -> bool {
+        let p = &self.p;
+        let (mut left, mut right) = (false, false);
+        for ix in
+            (0..map.nx).filter(|&ix| (GAP_X_M[0]..=GAP_X_M[1]).contains(&axis_sample(p.scan_x_range_m, map.nx, ix)))
+        {
+            for iy in 0..map.ny {
+                let y = axis_sample(p.scan_y_range_m, map.ny, iy);
+                let h = map.heights_m.get(ix * map.ny + iy).copied().unwrap_or(f32::NAN);
+                if !(h - map.ground_under_base_m > GAP_OBSTACLE_M) {
+                    continue;
+                }
+                if y.abs() <= GAP_FREE_M {
+                    return false;
+                }
+                if y.abs() <= GAP_SIDE_M {
+                    left |= y > 0.0;
+                    right |= y < 0.0;
+                }
+            }
+        }
+        left && right
     }
 
     /// Per foot, how much higher than the mean of the four the ground it stands on (or will land on) is, m,
@@ -249,6 +292,7 @@ impl VelocityTracker for TrotController {
             self.in_swing[i] = false;
         }
         self.ground_z = [0.0; NUM_FEET];
+        self.narrowing_m = 0.0;
     }
 
     fn act(&mut self, input: &TrackerInput) -> [f32; NUM_JOINTS] {
@@ -275,9 +319,15 @@ impl VelocityTracker for TrotController {
         let (v_cmd, w_cmd, v_lat) = (v_cmd + bx, w_cmd + bz, by);
         let t_stance = 0.5 * p.period_s;
         let lift = if p.follow_terrain { self.terrain_lift() } else { [0.0; NUM_FEET] };
+        if p.gap_narrowing_m > 0.0 {
+            let want = if self.in_gap(input.heightmap) { p.gap_narrowing_m } else { 0.0 };
+            let most = NARROWING_RATE_MPS * p.dt_s;
+            self.narrowing_m += (want - self.narrowing_m).clamp(-most, most);
+        }
         let mut q = [0.0; NUM_JOINTS];
         for (i, leg) in self.legs.iter().enumerate() {
-            let nominal = Vec3::new(0.0, leg.lateral_m, -p.stance_depth_m + lift[i]);
+            let y = leg.lateral_m - self.narrowing_m * leg.lateral_m.signum();
+            let nominal = Vec3::new(0.0, y, -p.stance_depth_m + lift[i]);
             // Velocity of the ground under this foot, in the base frame, for the commanded motion.
             let r = leg.hip_in_base + nominal;
             let v_des = Vec3::new(v_cmd - w_cmd * r.y, v_lat + w_cmd * r.x, 0.0);
@@ -375,6 +425,11 @@ mod tests {
     /// Each foot's target (world, m) every control period of `steps` periods of trotting at 0.5 m/s over
     /// `heights` (a 12 x 11 scan of the default grid), the base standing level at 0.3 m.
     fn feet_over(p: TrotParams, heights: impl Fn(f32) -> f32, steps: usize) -> Vec<[Vec3; NUM_FEET]> {
+        feet_over_map(p, |x, _| heights(x), steps)
+    }
+
+    /// `feet_over` with the terrain's height a function of x and y (the base's frame, m).
+    fn feet_over_map(p: TrotParams, heights: impl Fn(f32, f32) -> f32, steps: usize) -> Vec<[Vec3; NUM_FEET]> {
         use crate::locomotion::VelocityCommand;
         use crate::sim::{HeightMap, RobotState};
         let cfg = config::load::<RobotConfig>(None, &[]).unwrap().value;
@@ -385,7 +440,10 @@ mod tests {
             nx,
             ny,
             heights_m: (0..nx)
-                .flat_map(|ix| std::iter::repeat_n(heights(axis_sample(p.scan_x_range_m, nx, ix)), ny))
+                .flat_map(|ix| {
+                    let x = axis_sample(p.scan_x_range_m, nx, ix);
+                    (0..ny).map(|iy| heights(x, axis_sample(p.scan_y_range_m, ny, iy))).collect::<Vec<_>>()
+                })
                 .collect(),
             ground_under_base_m: 0.0,
         };
@@ -449,6 +507,29 @@ mod tests {
         };
         let (n_plain, n_follow) = (swings(&plain), swings(&followed));
         assert!(n_follow < n_plain, "{n_follow} swings following the terrain, {n_plain} without");
+    }
+
+    #[test]
+    fn in_a_gap_the_feet_land_nearer_the_centre_line_and_elsewhere_as_wide_as_ever() {
+        let p = TrotParams { gap_narrowing_m: 0.04, ..TrotParams::default() };
+        // The widest any foot lands (|y| of its lowest targets, a stance) over the last 0.4 s of 1.2 s.
+        let widest = |f: &[[Vec3; NUM_FEET]]| {
+            f[f.len() - 20..].iter().flat_map(|feet| feet.iter().map(|v| v.y.abs())).fold(0.0, f32::max)
+        };
+        let flat = widest(&feet_over(TrotParams::default(), |_| 0.0, 60));
+        // Two tires' rims 0.2-0.32 m either side of the path, 0.2 m high.
+        let gap = |_: f32, y: f32| if (0.2..=0.32).contains(&y.abs()) { 0.2 } else { 0.0 };
+        let narrowed = widest(&feet_over_map(p, gap, 60));
+        assert!((flat - narrowed - 0.04).abs() < 0.01, "flat {flat:.3} m, in the gap {narrowed:.3} m");
+        // Off: the same stance in the gap; a box across the path, or a tire on one side only: no gap.
+        assert!((widest(&feet_over_map(TrotParams::default(), gap, 60)) - flat).abs() < 1e-3);
+        let across = |x: f32, _: f32| if x > 0.3 { 0.15 } else { 0.0 };
+        let one_side = |_: f32, y: f32| if (0.2..=0.32).contains(&y) { 0.2 } else { 0.0 };
+        for (name, widest_there) in
+            [("box", widest(&feet_over_map(p, across, 60))), ("one tire", widest(&feet_over_map(p, one_side, 60)))]
+        {
+            assert!((widest_there - flat).abs() < 1e-3, "{name}: {widest_there:.3} m, flat {flat:.3} m");
+        }
     }
 
     #[test]
