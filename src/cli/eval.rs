@@ -151,6 +151,15 @@ pub fn run(e: Eval) -> anyhow::Result<ExitCode> {
     for (v, r) in &report.box_clear_rate_by_speed {
         outln!("box {BOX_SPEED_HEIGHT_M:.2} m at {v} m/s cleared by {:.0}%", r * 100.0);
     }
+    for (key, o) in &report.box_outcomes_walking {
+        let (h, v) = key.split_once('@').unwrap_or((key, "?"));
+        outln!(
+            "box {h} m at {v} m/s cleared by {:.0}% (fell {:.0}%; {:.2} m off line at its centre)",
+            pc(o.passed),
+            pc(o.fell),
+            o.offset_at_centre_m
+        );
+    }
     let t = &report.tire_outcome;
     outln!(
         "tire gap passed by {:.0}% (a foot on a tire {:.0}%, fell {:.0}%, stopped short {:.0}%, between {:.0}%)",

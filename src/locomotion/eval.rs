@@ -6,8 +6,8 @@
 //!   them (the bias, once the stride's sway averages out), and the share of robots that fell;
 //! - standing still 10 s, no pushes: the base's horizontal drift;
 //! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
-//!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; and the 0.15 m box approached at
-//!   0.4, 0.6, 0.8 and 1.0 m/s; of the robots that fell, which way they went over (nose up and backwards,
+//!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; the 0.15 m box approached at
+//!   0.4, 0.6, 0.8 and 1.0 m/s, and the 0.20 and 0.25 m boxes at 0.4 and 0.6 m/s (the rod's pace); of the robots that fell, which way they went over (nose up and backwards,
 //!   nose down, sideways, down on their legs), and how far off their line the upright ones crossed the box's
 //!   centre;
 //! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
@@ -39,6 +39,9 @@ pub const BOX_HEIGHTS_M: [f32; 4] = [0.10, 0.15, 0.20, 0.25];
 /// of the person who leads it, not at the protocol's 0.8 m/s).
 pub const BOX_SPEEDS_MPS: [f32; 4] = [0.4, 0.6, 0.8, 1.0];
 pub const BOX_SPEED_HEIGHT_M: f32 = BOX_HEIGHTS_M[1];
+/// The higher boxes approached at the rod's walking pace too.
+pub const BOX_WALKING_HEIGHTS_M: [f32; 2] = [BOX_HEIGHTS_M[2], BOX_HEIGHTS_M[3]];
+pub const BOX_WALKING_MPS: [f32; 2] = [BOX_SPEEDS_MPS[0], BOX_SPEEDS_MPS[1]];
 /// The protocol's approach speed for every box height, m/s.
 pub const BOX_APPROACH_MPS: f32 = 0.8;
 const GRID_S: f32 = 10.0;
@@ -83,6 +86,8 @@ pub struct TrackerReport {
     pub box_clear_rate: BTreeMap<String, f32>,
     /// The 0.15 m box, keyed by approach speed in m/s ("0.4", ...).
     pub box_clear_rate_by_speed: BTreeMap<String, f32>,
+    /// The 0.20 and 0.25 m boxes at walking pace (0.4 and 0.6 m/s), keyed "HEIGHT@SPEED" ("0.20@0.4", ...).
+    pub box_outcomes_walking: BTreeMap<String, Passage>,
     /// How the robots at each box (0.8 m/s) ended: passed (the clear rate), fell, short of the box, on it.
     pub box_outcomes: BTreeMap<String, Passage>,
     pub tire_pass_rate: f32,
@@ -405,6 +410,10 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
             (v.to_string(), rate)
         })
         .collect();
+    let walking: Vec<(f32, f32)> =
+        BOX_WALKING_HEIGHTS_M.iter().flat_map(|&h| BOX_WALKING_MPS.iter().map(move |&v| (h, v))).collect();
+    let box_outcomes_walking =
+        walking.par_iter().map(|&(h, v)| (format!("{h:.2}@{v}"), box_rate(h, v))).collect::<BTreeMap<_, _>>();
 
     // Between two tires of a row across the path, without a foot on a tire.
     let tires_x = 1.5;
@@ -435,6 +444,7 @@ pub fn evaluate<T: VelocityTracker + Clone + Sync>(setup: &EvalSetup, tracker: &
         stand_drift_m,
         box_clear_rate,
         box_clear_rate_by_speed,
+        box_outcomes_walking,
         box_outcomes,
         tire_pass_rate: tire.passed,
         tire_outcome: tire,

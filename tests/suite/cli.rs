@@ -207,6 +207,10 @@ fn eval_tracker_json_has_the_contract_keys() {
     for speed in ["0.4", "0.6", "0.8", "1"] {
         assert!(v["box_clear_rate_by_speed"][speed].is_number(), "box at {speed} m/s: {v}");
     }
+    for key in ["0.20@0.4", "0.20@0.6", "0.25@0.4", "0.25@0.6"] {
+        let o = &v["box_outcomes_walking"][key];
+        assert!(o["passed"].is_number() && o["offset_at_centre_m"].is_number(), "box {key}: {v}");
+    }
     // The 0.15 m box at 0.8 m/s is the same test under both keys.
     assert_eq!(v["box_clear_rate_by_speed"]["0.8"], v["box_clear_rate"]["0.15"]);
     let grid = v["grid"].as_array().unwrap();

@@ -138,7 +138,7 @@ fn the_tracker_config_s_stages_are_the_shipped_tracker_s() {
         let iterations = rec.get("iterations_done").or(rec.get("iterations")).and_then(|v| v.as_u64());
         assert_eq!(iterations, Some(stage.iterations as u64), "stage {}", k + 1);
     }
-    assert_eq!(stages.len(), 3);
+    assert_eq!(stages.len(), 6);
 }
 
 #[test]

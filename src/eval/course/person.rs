@@ -11,8 +11,8 @@ use crate::deploy::telemetry::TelemetryMsg;
 use crate::geom::Vec3;
 use crate::human::Style;
 use crate::human::body::{Gesture, keypoints};
-use crate::human::natnet_person::BONES;
-use crate::mocap::natnet::{FrameOfData, ModelDef, RigidBodyData, RigidBodyDef, SkeletonData, SkeletonDef};
+use crate::human::natnet_person::{ROBOT_BODY_ID, motive_body, person_model, skeleton};
+use crate::mocap::natnet::{FrameOfData, ModelDef, RigidBodyData};
 use crate::mocap::server::Scene;
 use crate::rng::Rng;
 use crate::scenario::Scenario;
@@ -21,8 +21,6 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-const SKELETON_ID: i32 = 9;
-const ROBOT_BODY_ID: i32 = 2;
 /// Obstacles' rigid-body ids start here (tires in order, then the box).
 const FIRST_OBSTACLE_ID: i32 = 20;
 
@@ -273,20 +271,7 @@ impl CoursePerson {
 
 impl Scene for CoursePerson {
     fn model(&self) -> ModelDef {
-        let def = |name: &str, id, parent_id| RigidBodyDef { name: name.into(), id, parent_id, offset_m: [0.0; 3] };
-        let mut rigid_bodies = vec![def("robot", ROBOT_BODY_ID, -1)];
-        for (i, name) in self.layout.rigid_body_names().iter().enumerate() {
-            rigid_bodies.push(def(name, FIRST_OBSTACLE_ID + i as i32, -1));
-        }
-        ModelDef {
-            rigid_bodies,
-            skeletons: vec![SkeletonDef {
-                name: "Skeleton".into(),
-                id: SKELETON_ID,
-                bones: BONES.iter().map(|(n, id, p)| def(&format!("Skeleton_{n}"), *id, *p)).collect(),
-            }],
-            ..ModelDef::default()
-        }
+        person_model(&self.layout.rigid_body_names(), FIRST_OBSTACLE_ID)
     }
 
     fn frame(&mut self, n: i32, t_s: f32) -> Option<FrameOfData> {
@@ -309,39 +294,18 @@ impl Scene for CoursePerson {
                 *c += self.style.noise_m * self.rng.normal();
             }
         }
-        // Ours (x, y, z) is Motive's (x, z, -y); a yaw about our z is one about Motive's y.
-        let motive = |p: [f32; 3]| [p[0], p[2], -p[1]];
-        let body = |id, p: [f32; 3], yaw: f32| RigidBodyData {
-            id,
-            position_m: motive(p),
-            orientation_xyzw: [0.0, (0.5 * yaw).sin(), 0.0, (0.5 * yaw).cos()],
-            mean_error_m: 0.0005,
-            tracked: true,
-        };
         let robot = self.robot.as_ref().map(|(m, _)| (m.true_position_m.unwrap_or(m.position_m), m.yaw_rad));
         let mut rigid_bodies = vec![RigidBodyData {
             tracked: robot.is_some(),
-            ..body(ROBOT_BODY_ID, robot.map_or([0.0, 0.0, 0.3], |r| r.0), robot.map_or(0.0, |r| r.1))
+            ..motive_body(ROBOT_BODY_ID, robot.map_or([0.0, 0.0, 0.3], |r| r.0), robot.map_or(0.0, |r| r.1))
         }];
         for (i, (p, yaw)) in self.layout.rigid_body_poses().iter().enumerate() {
-            rigid_bodies.push(body(FIRST_OBSTACLE_ID + i as i32, *p, *yaw));
+            rigid_bodies.push(motive_body(FIRST_OBSTACLE_ID + i as i32, *p, *yaw));
         }
-        let bones = [
-            h.pelvis_m,
-            h.left_shoulder_m,
-            h.left_elbow_m,
-            h.left_wrist_m,
-            h.right_shoulder_m,
-            h.right_elbow_m,
-            h.right_wrist_m,
-        ];
         Some(FrameOfData {
             frame_number: n,
             rigid_bodies,
-            skeletons: vec![SkeletonData {
-                id: SKELETON_ID,
-                bones: BONES.iter().zip(bones).map(|((_, id, _), p)| body((SKELETON_ID << 16) | id, p, 0.0)).collect(),
-            }],
+            skeletons: vec![skeleton(&h)],
             timestamp_s: f64::from(t_s),
             ..FrameOfData::default()
         })
