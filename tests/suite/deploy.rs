@@ -166,8 +166,11 @@ fn deploy_sim_stands_when_the_stream_is_cut() {
     let driving: Vec<&(f64, lure::log::DeployTickMsg)> =
         t.iter().filter(|(_, m)| m.mode == "drive" && !m.stand).collect();
     assert!(!driving.is_empty(), "the robot never walked: {err}");
-    let stale = t.iter().find(|(_, m)| m.person_age_s > 0.2).expect("the stream was cut");
-    let held = t.iter().find(|(_, m)| m.mode == "hold" && m.stand).expect("the robot was stood");
+    // The cut: the first tick after the last fresh one (a stand-in starved of the CPU for a moment makes
+    // the person stale earlier too, and the robot holds, then drives on: what the watchdog is for).
+    let last_fresh = t.iter().rposition(|(_, m)| m.person_age_s <= 0.2).expect("a fresh person");
+    let stale = t.get(last_fresh + 1).expect("the stream was cut");
+    let held = t[last_fresh + 1..].iter().find(|(_, m)| m.mode == "hold" && m.stand).expect("the robot was stood");
     assert!(held.0 - stale.0 <= 0.1 + 1e-6, "stood {:.3} s after the person went stale", held.0 - stale.0);
     // No walking command after that.
     assert!(t.iter().filter(|(at, _)| *at > held.0).all(|(_, m)| m.stand), "walked after the cut");

@@ -85,8 +85,9 @@ fn go2_over_dds_releases_sport_mode_streams_lowcmd_at_500_hz_and_reads_lowstate(
     assert!(followed, "the fake's joints never reached the targets sent");
     assert!(est.is_finite());
     // LowState keeps arriving (the Python fake on two busy cores publishes at 400-500 Hz, with pauses of
-    // up to a few tens of ms: the bound here is the fake's, not the robot's 2 ms).
-    assert!(worst_age < 0.1, "LowState {worst_age} s old");
+    // a few tens of ms alone and up to 0.13 s seen beside the rest of the suite: the bound here is the
+    // fake's scheduling, not the robot's 2 ms; the count below is the rate).
+    assert!(worst_age < 0.3, "LowState {worst_age} s old");
     let (states, refused) = robot.states_read();
     // (The fake publishes at 400-500 Hz alone, slower beside the rest of the suite.)
     assert!(states > 200 && refused == 0, "{states} read, {refused} refused");
