@@ -223,21 +223,26 @@ fn finish(a: &NavEvalArgs, reports: &[NavReport]) -> anyhow::Result<ExitCode> {
     for r in reports {
         eprintln!(
             "{} ({}{}), {} episodes x {} scales x {} robots, {:.0} s",
-            r.method,
-            r.split,
-            if r.modalities == Modalities::Both { String::new() } else { format!(", {} only", r.modalities.name()) },
-            r.episodes,
-            r.scales.len(),
-            r.robots,
+            r.meta.method,
+            r.meta.split,
+            if r.meta.modalities == Modalities::Both {
+                String::new()
+            } else {
+                format!(", {} only", r.meta.modalities.name())
+            },
+            r.meta.episodes,
+            r.meta.scales.len(),
+            r.meta.robots,
             r.wall_s
         );
-        let scales: String = r.scales.iter().map(|s| format!(" {:>6}", format!("x{s}"))).collect();
+        let scales: String = r.meta.scales.iter().map(|s| format!(" {:>6}", format!("x{s}"))).collect();
         eprintln!(
             "  {:<12} {:>8} {:>10} {:>10} {:>6}   success by scale:{scales}",
             "scenario", "success", "error m", "mse m^2", "runs"
         );
         for (k, v) in &r.scenarios {
             let by: String = r
+                .meta
                 .scales
                 .iter()
                 .map(|s| {
@@ -269,7 +274,7 @@ fn finish(a: &NavEvalArgs, reports: &[NavReport]) -> anyhow::Result<ExitCode> {
         }
     }
     let Some(first) = reports.first() else { anyhow::bail!("no episodes to evaluate") };
-    let (verbal, method) = (&first.verbal, &first.method);
+    let (verbal, method) = (&first.meta.verbal, &first.meta.method);
     if let Some(g) = &verbal.grounding {
         eprintln!(
             "verbal: {} inputs{} grounded: {} right, {} another command, {} not understood",

@@ -117,15 +117,11 @@ pub fn jobs(episodes: &[EpisodeRef], only: &[Scenario], scales: &[f32]) -> Vec<(
         .collect()
 }
 
-/// A whole evaluation.
+/// A whole evaluation: how it was made (flattened into the same JSON object) and its results.
 #[derive(Debug, Clone, Serialize)]
 pub struct NavReport {
-    pub policy: String,
-    pub method: String,
-    pub split: String,
-    pub episodes: usize,
-    pub robots: usize,
-    pub scales: Vec<f32>,
+    #[serde(flatten)]
+    pub meta: ReportMeta,
     pub scenarios: BTreeMap<String, ScenarioResult>,
     /// The paper's average: the mean over the scenarios evaluated but stop (`average_scenarios`).
     pub success_rate: f32,
@@ -136,10 +132,6 @@ pub struct NavReport {
     /// The mean over every scenario evaluated, stop included.
     pub with_stop: Averages,
     pub wall_s: f64,
-    /// How the verbal commands reached the policy: the wordings they were rewritten with, and grounding.
-    pub verbal: VerbalInput,
-    /// The modalities the policy was given (`both`, or one alone: the ablation).
-    pub modalities: Modalities,
 }
 
 /// The sessions' verbal commands as the policy heard them (`eval::wordings`).
@@ -158,7 +150,8 @@ pub fn reports_json(reports: &[NavReport]) -> anyhow::Result<String> {
     Ok(serde_json::to_string_pretty(&serde_json::json!({ "reports": reports }))?)
 }
 
-/// What a report says about how it was made (every field of [`NavReport`] but the results).
+/// What a report says about how it was made: the policy, the episodes, the robots and scales, and what the
+/// policy was given.
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ReportMeta {
     pub policy: String,
@@ -167,7 +160,9 @@ pub struct ReportMeta {
     pub episodes: usize,
     pub robots: usize,
     pub scales: Vec<f32>,
+    /// How the verbal commands reached the policy: the wordings they were rewritten with, and grounding.
     pub verbal: VerbalInput,
+    /// The modalities the policy was given (`both`, or one alone: the ablation).
     pub modalities: Modalities,
 }
 
@@ -175,14 +170,8 @@ impl NavReport {
     /// The report of `scenarios`' results, the averages computed.
     pub fn new(meta: ReportMeta, scenarios: BTreeMap<String, ScenarioResult>, wall_s: f64) -> Self {
         let (paper, with_stop) = averages(&scenarios);
-        let ReportMeta { policy, method, split, episodes, robots, scales, verbal, modalities } = meta;
         NavReport {
-            policy,
-            method,
-            split,
-            episodes,
-            robots,
-            scales,
+            meta,
             scenarios,
             success_rate: paper.success_rate,
             navigation_error_m: paper.navigation_error_m,
@@ -190,8 +179,6 @@ impl NavReport {
             average_scenarios: paper.scenarios,
             with_stop,
             wall_s,
-            verbal,
-            modalities,
         }
     }
 }
