@@ -295,7 +295,7 @@ pub fn fig_six(methods: &[(&str, &Value)], split_name: &str) -> String {
     }
     md.push_str("| **average** |");
     for r in &reports {
-        let c = r.and_then(|r| average(r));
+        let c = r.and_then(average);
         let _ = write!(md, " **{}** | **{}** |", num(c.map(|x| x.0)), num(c.map(|x| x.1)));
     }
     md.push('\n');
@@ -309,7 +309,7 @@ pub fn fig_six_svg(methods: &[(&str, &Value)], split_name: &str) -> String {
         .iter()
         .map(|sc| (sc.to_string(), reports.iter().map(|r| r.and_then(|r| cell(r, sc)).map(|x| x.0)).collect()))
         .collect();
-    groups.push(("average".into(), reports.iter().map(|r| r.and_then(|r| average(r)).map(|x| x.0)).collect()));
+    groups.push(("average".into(), reports.iter().map(|r| r.and_then(average).map(|x| x.0)).collect()));
     let names: Vec<&str> = methods.iter().map(|(m, _)| *m).collect();
     bars_svg(&format!("Fig. 6: success by method ({split_name} sessions)"), &names, &groups)
 }

@@ -25,10 +25,10 @@ fn word_key(w: &[char], out: &mut String) {
     let at = |i: usize| w.get(i);
     let mut i = 0;
     // Silent first letters.
-    if let (Some(a), Some(b)) = (at(0), at(1)) {
-        if matches!((a, b), ('k' | 'g' | 'p', 'n') | ('w', 'r')) {
-            i = 1;
-        }
+    if let (Some(a), Some(b)) = (at(0), at(1))
+        && matches!((a, b), ('k' | 'g' | 'p', 'n') | ('w', 'r'))
+    {
+        i = 1;
     }
     let start = out.len();
     let push = |s: &str, out: &mut String| {
