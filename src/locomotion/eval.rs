@@ -7,9 +7,9 @@
 //! - standing still 10 s, no pushes: the base's horizontal drift;
 //! - a box 0.3 m deep across the path, 0.10 / 0.15 / 0.20 / 0.25 m high, 1.5 m ahead, commanded straight at
 //!   0.8 m/s for 8 s: the share of robots that end 0.5 m past it, upright; the 0.15 m box approached at
-//!   0.4, 0.6, 0.8 and 1.0 m/s, and the 0.20 and 0.25 m boxes at 0.4 and 0.6 m/s (the rod's pace); of the robots that fell, which way they went over (nose up and backwards,
-//!   nose down, sideways, down on their legs), and how far off their line the upright ones crossed the box's
-//!   centre;
+//!   0.4, 0.6, 0.8 and 1.0 m/s, and the 0.20 and 0.25 m boxes at 0.4 and 0.6 m/s (the rod's pace); of the
+//!   robots that fell, which way they went over (nose up and backwards, nose down, sideways, down on their
+//!   legs), and how far off their line the upright ones crossed the box's centre;
 //! - a row of tires across the path, centres 1 m apart, the robot aimed at the gap: the share that pass
 //!   without a foot on a tire, upright.
 //!
